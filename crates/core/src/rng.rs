@@ -1,0 +1,115 @@
+//! The deterministic per-sample random number generator.
+//!
+//! Every camera sample owns a generator seeded from `(seed, pixel, sample index)`, so
+//! an image depends on the seed only, never on thread count, tile order or how many
+//! passes produced it (SPEC section 5).
+
+/// PCG32 (XSH-RR output, 64-bit LCG state): small, fast and statistically sound for
+/// Monte Carlo work.
+#[derive(Clone, Debug)]
+pub struct Rng {
+    state: u64,
+    inc: u64,
+}
+
+const PCG_MULT: u64 = 6364136223846793005;
+
+/// SplitMix64 finaliser: decorrelates nearby integer keys.
+#[inline]
+fn mix64(mut z: u64) -> u64 {
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58476d1ce4e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d049bb133111eb);
+    z ^ (z >> 31)
+}
+
+impl Rng {
+    /// A generator with the given state and stream.
+    pub fn new(seed: u64, stream: u64) -> Self {
+        let mut rng = Rng {
+            state: 0,
+            inc: (stream << 1) | 1,
+        };
+        rng.next_u32();
+        rng.state = rng.state.wrapping_add(seed);
+        rng.next_u32();
+        rng
+    }
+
+    /// The generator of sample `sample` of pixel `pixel` under the user's `seed`.
+    pub fn for_sample(seed: u64, pixel: u64, sample: u64) -> Self {
+        let key = mix64(seed ^ mix64(pixel.wrapping_add(0x9e3779b97f4a7c15)));
+        Rng::new(mix64(key ^ sample.wrapping_mul(0xd1b54a32d192ed03)), key)
+    }
+
+    /// Next 32 random bits.
+    #[inline]
+    pub fn next_u32(&mut self) -> u32 {
+        let old = self.state;
+        self.state = old.wrapping_mul(PCG_MULT).wrapping_add(self.inc);
+        let xorshifted = (((old >> 18) ^ old) >> 27) as u32;
+        let rot = (old >> 59) as u32;
+        xorshifted.rotate_right(rot)
+    }
+
+    /// Uniform in `[0, 1)`, with 24 bits of precision.
+    #[inline]
+    pub fn next_f32(&mut self) -> f32 {
+        (self.next_u32() >> 8) as f32 * (1.0 / 16_777_216.0)
+    }
+
+    /// Uniform in `[0, 1)`, with 53 bits of precision.
+    #[inline]
+    pub fn next_f64(&mut self) -> f64 {
+        let hi = (self.next_u32() as u64) << 21;
+        let lo = (self.next_u32() >> 11) as u64;
+        (hi | lo) as f64 * (1.0 / 9_007_199_254_740_992.0)
+    }
+
+    /// A standard exponential variate (optical depth to the next collision):
+    /// `−ln(1 − ξ)`, always finite and positive.
+    #[inline]
+    pub fn exponential(&mut self) -> f32 {
+        // 1 − ξ ∈ (0, 1]: ln is finite; add half an ulp so the result is never 0.
+        -(1.0 - self.next_f32() + 0.5 / 16_777_216.0).ln()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn uniform_moments() {
+        let mut r = Rng::for_sample(7, 3, 1);
+        let n = 200_000;
+        let (mut s, mut s2) = (0.0f64, 0.0f64);
+        for _ in 0..n {
+            let x = r.next_f32() as f64;
+            assert!((0.0..1.0).contains(&x));
+            s += x;
+            s2 += x * x;
+        }
+        let mean = s / n as f64;
+        let var = s2 / n as f64 - mean * mean;
+        assert!((mean - 0.5).abs() < 0.005, "{mean}");
+        assert!((var - 1.0 / 12.0).abs() < 0.002, "{var}");
+    }
+
+    #[test]
+    fn exponential_mean_is_one() {
+        let mut r = Rng::for_sample(1, 2, 3);
+        let n = 200_000;
+        let m: f64 = (0..n).map(|_| r.exponential() as f64).sum::<f64>() / n as f64;
+        assert!((m - 1.0).abs() < 0.01, "{m}");
+    }
+
+    #[test]
+    fn streams_differ_per_pixel_and_sample() {
+        let a = Rng::for_sample(0, 0, 0).next_u32();
+        let b = Rng::for_sample(0, 1, 0).next_u32();
+        let c = Rng::for_sample(0, 0, 1).next_u32();
+        let d = Rng::for_sample(1, 0, 0).next_u32();
+        assert!(a != b && a != c && a != d && b != c);
+        assert_eq!(a, Rng::for_sample(0, 0, 0).next_u32());
+    }
+}

@@ -1,0 +1,77 @@
+//! The in-memory scene description: what loaders produce and the renderer consumes.
+
+use crate::camera::Camera;
+use crate::math::Aabb;
+use crate::tf::TransferFunction;
+use crate::volume::Volume;
+use glam::{Affine3A, Vec3};
+use std::sync::Arc;
+
+/// One placement of a volume in the world, with a transfer function per channel.
+#[derive(Clone, Debug)]
+pub struct VolumeInstance {
+    /// The volume (shared between instances of the same data).
+    pub volume: Arc<Volume>,
+    /// One transfer function per channel, in channel order.
+    pub transfer_functions: Vec<TransferFunction>,
+    /// Maps the volume's local box into the world (any affine transform).
+    pub transform: Affine3A,
+    /// Macrocell edge in voxels; `None` uses the render settings' value.
+    pub macrocell_size: Option<u32>,
+}
+
+impl VolumeInstance {
+    /// An instance at the identity transform.
+    pub fn new(volume: Arc<Volume>, transfer_functions: Vec<TransferFunction>) -> Self {
+        Self {
+            volume,
+            transfer_functions,
+            transform: Affine3A::IDENTITY,
+            macrocell_size: None,
+        }
+    }
+
+    /// The world-space bounds of the transformed local box.
+    pub fn world_bounds(&self) -> Aabb {
+        let b = self.volume.bounds();
+        (0..8).fold(Aabb::EMPTY, |acc, i| {
+            let corner = Vec3::new(
+                if i & 1 == 0 { b.min.x } else { b.max.x },
+                if i & 2 == 0 { b.min.y } else { b.max.y },
+                if i & 4 == 0 { b.min.z } else { b.max.z },
+            );
+            acc.grow(self.transform.transform_point3(corner))
+        })
+    }
+}
+
+/// Everything that is rendered: volume instances, an optional camera and the
+/// scene-level render settings of SPEC section 3 (`extras.mdwt`).
+#[derive(Clone, Debug, Default)]
+pub struct Scene {
+    /// Volume instances; they may overlap.
+    pub instances: Vec<VolumeInstance>,
+    /// The scene's camera; `None` frames the scene bounds.
+    pub camera: Option<Camera>,
+    /// Background colour behind everything, if the scene sets one.
+    pub background: Option<Vec3>,
+    /// World units per unit of TF opacity, if the scene sets it (default 1).
+    pub unit_distance: Option<f32>,
+}
+
+impl Scene {
+    /// A scene of one volume instance at the identity transform.
+    pub fn from_volume(volume: Arc<Volume>, transfer_functions: Vec<TransferFunction>) -> Self {
+        Self {
+            instances: vec![VolumeInstance::new(volume, transfer_functions)],
+            ..Default::default()
+        }
+    }
+
+    /// World bounds of all instances.
+    pub fn bounds(&self) -> Aabb {
+        self.instances
+            .iter()
+            .fold(Aabb::EMPTY, |b, i| b.union(&i.world_bounds()))
+    }
+}

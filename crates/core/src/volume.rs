@@ -1,0 +1,479 @@
+//! Structured multi-channel volumes and their trilinear sampling (SPEC section 1).
+
+use crate::math::Aabb;
+use glam::{UVec3, Vec3};
+use std::sync::Arc;
+
+/// A voxel value type of SPEC section 1.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ScalarType {
+    /// `uint8`
+    U8,
+    /// `int8`
+    I8,
+    /// `uint16`
+    U16,
+    /// `int16`
+    I16,
+    /// `uint32`
+    U32,
+    /// `int32`
+    I32,
+    /// `float32`
+    F32,
+    /// `float64` (alias `double64`)
+    F64,
+}
+
+impl ScalarType {
+    /// Every type, in SPEC order.
+    pub const ALL: [ScalarType; 8] = [
+        ScalarType::U8,
+        ScalarType::I8,
+        ScalarType::U16,
+        ScalarType::I16,
+        ScalarType::U32,
+        ScalarType::I32,
+        ScalarType::F32,
+        ScalarType::F64,
+    ];
+
+    /// Parses a SPEC type name (`double64` is accepted for `float64`).
+    pub fn parse(name: &str) -> Option<Self> {
+        Some(match name {
+            "uint8" => Self::U8,
+            "int8" => Self::I8,
+            "uint16" => Self::U16,
+            "int16" => Self::I16,
+            "uint32" => Self::U32,
+            "int32" => Self::I32,
+            "float32" => Self::F32,
+            "float64" | "double64" => Self::F64,
+            _ => return None,
+        })
+    }
+
+    /// The SPEC name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::U8 => "uint8",
+            Self::I8 => "int8",
+            Self::U16 => "uint16",
+            Self::I16 => "int16",
+            Self::U32 => "uint32",
+            Self::I32 => "int32",
+            Self::F32 => "float32",
+            Self::F64 => "float64",
+        }
+    }
+
+    /// Bytes per voxel.
+    pub fn size(self) -> usize {
+        match self {
+            Self::U8 | Self::I8 => 1,
+            Self::U16 | Self::I16 => 2,
+            Self::U32 | Self::I32 | Self::F32 => 4,
+            Self::F64 => 8,
+        }
+    }
+}
+
+impl std::fmt::Display for ScalarType {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Voxel values of one channel, in their stored type (no normalisation).
+#[derive(Clone, Debug, PartialEq)]
+pub enum VoxelData {
+    /// `uint8` values.
+    U8(Vec<u8>),
+    /// `int8` values.
+    I8(Vec<i8>),
+    /// `uint16` values.
+    U16(Vec<u16>),
+    /// `int16` values.
+    I16(Vec<i16>),
+    /// `uint32` values.
+    U32(Vec<u32>),
+    /// `int32` values.
+    I32(Vec<i32>),
+    /// `float32` values.
+    F32(Vec<f32>),
+    /// `float64` values.
+    F64(Vec<f64>),
+}
+
+/// Dispatches `$body` over the typed slice inside a [`VoxelData`].
+macro_rules! with_slice {
+    ($data:expr, $v:ident => $body:expr) => {
+        match $data {
+            VoxelData::U8($v) => $body,
+            VoxelData::I8($v) => $body,
+            VoxelData::U16($v) => $body,
+            VoxelData::I16($v) => $body,
+            VoxelData::U32($v) => $body,
+            VoxelData::I32($v) => $body,
+            VoxelData::F32($v) => $body,
+            VoxelData::F64($v) => $body,
+        }
+    };
+}
+
+impl VoxelData {
+    /// The stored type.
+    pub fn scalar_type(&self) -> ScalarType {
+        match self {
+            Self::U8(_) => ScalarType::U8,
+            Self::I8(_) => ScalarType::I8,
+            Self::U16(_) => ScalarType::U16,
+            Self::I16(_) => ScalarType::I16,
+            Self::U32(_) => ScalarType::U32,
+            Self::I32(_) => ScalarType::I32,
+            Self::F32(_) => ScalarType::F32,
+            Self::F64(_) => ScalarType::F64,
+        }
+    }
+
+    /// Number of voxels.
+    pub fn len(&self) -> usize {
+        with_slice!(self, v => v.len())
+    }
+
+    /// Whether there are no voxels.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Bytes of voxel storage.
+    pub fn bytes(&self) -> usize {
+        self.len() * self.scalar_type().size()
+    }
+
+    /// Value of voxel `index` as `f64`.
+    pub fn get(&self, index: usize) -> f64 {
+        with_slice!(self, v => v[index].to_f64())
+    }
+}
+
+/// Conversion of stored voxel values to the float types sampling works in.
+pub trait Voxel: Copy + Send + Sync + 'static {
+    /// Whether the type can hold non-finite values.
+    const FLOAT: bool;
+    /// The value as `f32` (sampling precision).
+    fn to_f32(self) -> f32;
+    /// The value as `f64`.
+    fn to_f64(self) -> f64;
+}
+
+macro_rules! impl_voxel {
+    ($t:ty, $float:expr) => {
+        impl Voxel for $t {
+            const FLOAT: bool = $float;
+            #[inline(always)]
+            fn to_f32(self) -> f32 {
+                self as f32
+            }
+            #[inline(always)]
+            fn to_f64(self) -> f64 {
+                self as f64
+            }
+        }
+    };
+}
+impl_voxel!(u8, false);
+impl_voxel!(i8, false);
+impl_voxel!(u16, false);
+impl_voxel!(i16, false);
+impl_voxel!(u32, false);
+impl_voxel!(i32, false);
+impl_voxel!(f32, true);
+impl_voxel!(f64, true);
+
+/// The finite minimum and maximum of a channel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ValueRange {
+    /// Smallest finite value.
+    pub min: f64,
+    /// Largest finite value.
+    pub max: f64,
+}
+
+/// Why a volume cannot be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum VolumeError {
+    /// A dimension is zero.
+    #[error("volume dimensions {0}x{1}x{2} must all be at least 1")]
+    ZeroDims(u32, u32, u32),
+    /// `X·Y·Z` does not fit in memory addressing.
+    #[error("volume dimensions {0}x{1}x{2} overflow the voxel count")]
+    Overflow(u32, u32, u32),
+    /// A channel's voxel count differs from `X·Y·Z`.
+    #[error("channel {channel} has {got} voxels but the dimensions need {expected}")]
+    WrongLength {
+        /// Channel index.
+        channel: usize,
+        /// `X·Y·Z`.
+        expected: usize,
+        /// Voxels supplied.
+        got: usize,
+    },
+    /// Spacing is not positive and finite.
+    #[error("voxel spacing must be positive and finite, got {0:?}")]
+    BadSpacing([f32; 3]),
+    /// No channel.
+    #[error("a volume needs at least one channel")]
+    NoChannels,
+}
+
+/// `X·Y·Z`, or an error when a dimension is 0 or the product overflows.
+pub fn voxel_count(dims: UVec3) -> Result<usize, VolumeError> {
+    if dims.min_element() == 0 {
+        return Err(VolumeError::ZeroDims(dims.x, dims.y, dims.z));
+    }
+    (dims.x as usize)
+        .checked_mul(dims.y as usize)
+        .and_then(|n| n.checked_mul(dims.z as usize))
+        .ok_or(VolumeError::Overflow(dims.x, dims.y, dims.z))
+}
+
+/// One scalar field on a volume's grid, with its finite value range.
+#[derive(Clone, Debug)]
+pub struct Channel {
+    name: String,
+    dims: UVec3,
+    data: VoxelData,
+    range: Option<ValueRange>,
+    non_finite: u64,
+}
+
+impl Channel {
+    /// Wraps voxel values of a `dims` grid; scans them once for the finite range and
+    /// the count of non-finite voxels.
+    pub fn new(name: impl Into<String>, dims: UVec3, data: VoxelData) -> Result<Self, VolumeError> {
+        let expected = voxel_count(dims)?;
+        if data.len() != expected {
+            return Err(VolumeError::WrongLength {
+                channel: 0,
+                expected,
+                got: data.len(),
+            });
+        }
+        let (range, non_finite) = with_slice!(&data, v => scan(v));
+        Ok(Self {
+            name: name.into(),
+            dims,
+            data,
+            range,
+            non_finite,
+        })
+    }
+
+    /// The channel's name (file stem or user label).
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Grid dimensions.
+    pub fn dims(&self) -> UVec3 {
+        self.dims
+    }
+
+    /// The voxel values.
+    pub fn data(&self) -> &VoxelData {
+        &self.data
+    }
+
+    /// The finite min/max, `None` when no voxel is finite.
+    pub fn range(&self) -> Option<ValueRange> {
+        self.range
+    }
+
+    /// How many voxels are NaN or infinite.
+    pub fn non_finite(&self) -> u64 {
+        self.non_finite
+    }
+
+    /// Value of voxel `(i, j, k)`.
+    pub fn voxel(&self, i: u32, j: u32, k: u32) -> f64 {
+        let d = self.dims;
+        self.data
+            .get(i as usize + d.x as usize * (j as usize + d.y as usize * k as usize))
+    }
+
+    /// The field at a point `q` in *voxel units* (`q = p / spacing`, so the box is
+    /// `[0, X] × [0, Y] × [0, Z]`): trilinear interpolation at continuous index
+    /// `q − ½`, clamped to the edge. A non-finite voxel in the stencil makes the
+    /// result non-finite, which transfer functions map to no medium.
+    #[inline]
+    pub fn sample(&self, q: Vec3) -> f32 {
+        with_slice!(&self.data, v => trilinear(v, self.dims, q))
+    }
+}
+
+fn scan<T: Voxel>(v: &[T]) -> (Option<ValueRange>, u64) {
+    let (mut lo, mut hi, mut bad) = (f64::INFINITY, f64::NEG_INFINITY, 0u64);
+    for &x in v {
+        let x = x.to_f64();
+        if T::FLOAT && !x.is_finite() {
+            bad += 1;
+            continue;
+        }
+        lo = lo.min(x);
+        hi = hi.max(x);
+    }
+    ((lo <= hi).then_some(ValueRange { min: lo, max: hi }), bad)
+}
+
+#[inline(always)]
+fn lerp(a: f32, b: f32, w: f32) -> f32 {
+    // `a + w·(b − a)` returns `a` exactly when `a == b`, so a constant field samples
+    // to its value and not to a neighbour one ulp off.
+    a + w * (b - a)
+}
+
+#[inline(always)]
+fn trilinear<T: Voxel>(v: &[T], dims: UVec3, q: Vec3) -> f32 {
+    let max = (dims - 1).as_vec3();
+    let u = (q - 0.5).clamp(Vec3::ZERO, max);
+    let i0 = u.floor().as_uvec3().min(dims - 1);
+    let i1 = (i0 + 1).min(dims - 1);
+    let w = u - i0.as_vec3();
+    let (nx, nxy) = (dims.x as usize, dims.x as usize * dims.y as usize);
+    let (x0, x1) = (i0.x as usize, i1.x as usize);
+    let (y0, y1) = (i0.y as usize * nx, i1.y as usize * nx);
+    let (z0, z1) = (i0.z as usize * nxy, i1.z as usize * nxy);
+    let f = |i: usize| v[i].to_f32();
+    let c00 = lerp(f(x0 + y0 + z0), f(x1 + y0 + z0), w.x);
+    let c10 = lerp(f(x0 + y1 + z0), f(x1 + y1 + z0), w.x);
+    let c01 = lerp(f(x0 + y0 + z1), f(x1 + y0 + z1), w.x);
+    let c11 = lerp(f(x0 + y1 + z1), f(x1 + y1 + z1), w.x);
+    lerp(lerp(c00, c10, w.y), lerp(c01, c11, w.y), w.z)
+}
+
+/// A structured grid of `X × Y × Z` voxels with one or more channels.
+#[derive(Clone, Debug)]
+pub struct Volume {
+    dims: UVec3,
+    spacing: Vec3,
+    channels: Vec<Arc<Channel>>,
+}
+
+impl Volume {
+    /// A volume from channels that all have `dims` voxels.
+    pub fn new(
+        dims: UVec3,
+        spacing: Vec3,
+        channels: Vec<Arc<Channel>>,
+    ) -> Result<Self, VolumeError> {
+        let expected = voxel_count(dims)?;
+        if !(spacing.is_finite() && spacing.min_element() > 0.0) {
+            return Err(VolumeError::BadSpacing(spacing.to_array()));
+        }
+        if channels.is_empty() {
+            return Err(VolumeError::NoChannels);
+        }
+        for (channel, c) in channels.iter().enumerate() {
+            if c.dims() != dims {
+                return Err(VolumeError::WrongLength {
+                    channel,
+                    expected,
+                    got: c.data().len(),
+                });
+            }
+        }
+        Ok(Self {
+            dims,
+            spacing,
+            channels,
+        })
+    }
+
+    /// Grid dimensions `(X, Y, Z)`.
+    pub fn dims(&self) -> UVec3 {
+        self.dims
+    }
+
+    /// Voxel spacing.
+    pub fn spacing(&self) -> Vec3 {
+        self.spacing
+    }
+
+    /// The channels.
+    pub fn channels(&self) -> &[Arc<Channel>] {
+        &self.channels
+    }
+
+    /// Number of channels.
+    pub fn num_channels(&self) -> usize {
+        self.channels.len()
+    }
+
+    /// The local box `[0, X·sx] × [0, Y·sy] × [0, Z·sz]`.
+    pub fn bounds(&self) -> Aabb {
+        Aabb::new(Vec3::ZERO, self.dims.as_vec3() * self.spacing)
+    }
+
+    /// The field of `channel` at local point `p` (SPEC section 1).
+    pub fn sample(&self, channel: usize, p: Vec3) -> f32 {
+        self.channels[channel].sample(p / self.spacing)
+    }
+
+    /// Bytes of voxel data over all channels.
+    pub fn data_bytes(&self) -> usize {
+        self.channels.iter().map(|c| c.data().bytes()).sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ramp() -> Channel {
+        // f = i + 10 j + 100 k on a 3×3×3 grid.
+        let d = UVec3::splat(3);
+        let v = (0..27)
+            .map(|n| ((n % 3) + 10 * ((n / 3) % 3) + 100 * (n / 9)) as f32)
+            .collect();
+        Channel::new("ramp", d, VoxelData::F32(v)).unwrap()
+    }
+
+    #[test]
+    fn samples_voxel_centres_and_interpolates_linearly() {
+        let c = ramp();
+        assert_eq!(c.sample(Vec3::new(0.5, 0.5, 0.5)), 0.0);
+        assert_eq!(c.sample(Vec3::new(2.5, 1.5, 0.5)), 12.0);
+        assert!((c.sample(Vec3::new(1.0, 2.0, 1.25)) - (0.5 + 15.0 + 75.0)).abs() < 1e-4);
+        // Clamp to edge.
+        assert_eq!(c.sample(Vec3::new(0.0, 0.0, 0.0)), 0.0);
+        assert_eq!(c.sample(Vec3::new(3.0, 3.0, 3.0)), 222.0);
+    }
+
+    #[test]
+    fn non_finite_voxels_are_counted_and_poison_their_stencil() {
+        let v = vec![1.0f32, 1.0, f32::NAN, 1.0, f32::INFINITY];
+        let c = Channel::new("x", UVec3::new(5, 1, 1), VoxelData::F32(v)).unwrap();
+        assert_eq!(c.non_finite(), 2);
+        assert_eq!(c.range(), Some(ValueRange { min: 1.0, max: 1.0 }));
+        assert_eq!(c.sample(Vec3::new(0.75, 0.5, 0.5)), 1.0);
+        assert!(!c.sample(Vec3::new(2.0, 0.5, 0.5)).is_finite());
+        assert!(!c.sample(Vec3::new(4.2, 0.5, 0.5)).is_finite());
+    }
+
+    #[test]
+    fn volume_checks_dims_and_spacing() {
+        let c = Arc::new(ramp());
+        assert!(Volume::new(UVec3::splat(3), Vec3::ONE, vec![c.clone()]).is_ok());
+        assert!(Volume::new(UVec3::splat(2), Vec3::ONE, vec![c.clone()]).is_err());
+        assert!(Volume::new(UVec3::splat(3), Vec3::new(1.0, 0.0, 1.0), vec![c]).is_err());
+        assert!(voxel_count(UVec3::new(u32::MAX, u32::MAX, u32::MAX)).is_err());
+        assert!(voxel_count(UVec3::new(0, 1, 1)).is_err());
+    }
+
+    #[test]
+    fn one_voxel_thick_grids_sample() {
+        let c = Channel::new("x", UVec3::new(1, 1, 2), VoxelData::U8(vec![0, 100])).unwrap();
+        assert_eq!(c.sample(Vec3::new(0.3, 0.9, 1.0)), 50.0);
+    }
+}
