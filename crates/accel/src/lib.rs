@@ -1,1 +1,19 @@
-//! placeholder
+//! `mdwt-accel` is the acceleration layer of mdwt, above `mdwt-core` and below the
+//! integrator: the data structures that let trackers skip space and bound densities.
+//!
+//! - [`MacrocellGrid`]: per-macrocell, per-channel value ranges of a volume, built once
+//!   (in parallel) with the one-voxel apron trilinear stencils need.
+//! - [`MajorantGrid`]: per-channel, summed and max extinction majorants per macrocell,
+//!   recomputed from the cached ranges whenever a transfer function changes.
+//! - [`Dda`]: the traversal of a ray through the macrocell grid, yielding
+//!   [`Segment`]s `(cell, t0, t1)` in ray order. Every tracker is built on it, in the
+//!   spirit of pbrt-v4's majorant iterator: the DDA hands out majorant segments, the
+//!   tracking loops decide what to do inside each.
+
+pub mod dda;
+pub mod macrocell;
+pub mod majorant;
+
+pub use dda::{Dda, Segment};
+pub use macrocell::MacrocellGrid;
+pub use majorant::MajorantGrid;

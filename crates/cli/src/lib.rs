@@ -1,1 +1,47 @@
-//! placeholder
+//! `mdwt-cli` is the top of mdwt's layers: the `mdwt` command. It parses arguments,
+//! loads inputs through `mdwt-io`, hands a scene and settings to `mdwt-integrator`'s
+//! [`Renderer`](mdwt_integrator::Renderer), shows progress and writes the result. It
+//! holds no rendering logic of its own.
+
+mod args;
+mod info_cmd;
+mod input;
+mod progress;
+mod render_cmd;
+
+use std::ffi::OsString;
+use std::process::ExitCode;
+
+/// A failure reported to the user as one `error:` line, exit status 2 (SPEC section 7).
+#[derive(Debug)]
+pub struct CliError(pub String);
+
+impl<E: std::fmt::Display> From<E> for CliError {
+    fn from(e: E) -> Self {
+        CliError(e.to_string())
+    }
+}
+
+/// Runs the command line `args` (program name first) and returns the exit status.
+pub fn run<I, T>(args: I) -> ExitCode
+where
+    I: IntoIterator<Item = T>,
+    T: Into<OsString> + Clone,
+{
+    let cli = match args::parse(args) {
+        Ok(cli) => cli,
+        Err(code) => return code,
+    };
+    let result = match cli.command {
+        args::Command::Render(a) => render_cmd::run(a),
+        args::Command::Info(a) => info_cmd::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(CliError(msg)) => {
+            // One line, whatever the underlying error put in it.
+            eprintln!("error: {}", msg.replace('\n', " "));
+            ExitCode::from(2)
+        }
+    }
+}

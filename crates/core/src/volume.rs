@@ -302,6 +302,13 @@ impl Channel {
             .get(i as usize + d.x as usize * (j as usize + d.y as usize * k as usize))
     }
 
+    /// The finite min/max of the voxels in the inclusive index box `[lo, hi]` (clamped
+    /// to the grid), as the `f32` values sampling sees; `None` when none is finite.
+    pub fn block_range(&self, lo: UVec3, hi: UVec3) -> Option<(f32, f32)> {
+        let hi = hi.min(self.dims - 1);
+        with_slice!(&self.data, v => block_range(v, self.dims, lo, hi))
+    }
+
     /// The field at a point `q` in *voxel units* (`q = p / spacing`, so the box is
     /// `[0, X] × [0, Y] × [0, Z]`): trilinear interpolation at continuous index
     /// `q − ½`, clamped to the edge. A non-finite voxel in the stencil makes the
@@ -324,6 +331,25 @@ fn scan<T: Voxel>(v: &[T]) -> (Option<ValueRange>, u64) {
         hi = hi.max(x);
     }
     ((lo <= hi).then_some(ValueRange { min: lo, max: hi }), bad)
+}
+
+fn block_range<T: Voxel>(v: &[T], dims: UVec3, lo: UVec3, hi: UVec3) -> Option<(f32, f32)> {
+    let (mut a, mut b) = (f32::INFINITY, f32::NEG_INFINITY);
+    let (nx, nxy) = (dims.x as usize, dims.x as usize * dims.y as usize);
+    for k in lo.z..=hi.z {
+        for j in lo.y..=hi.y {
+            let row = j as usize * nx + k as usize * nxy;
+            for &x in &v[row + lo.x as usize..=row + hi.x as usize] {
+                let x = x.to_f32();
+                // Non-finite voxels carry no medium, so they take no part in ranges.
+                if !T::FLOAT || x.is_finite() {
+                    a = a.min(x);
+                    b = b.max(x);
+                }
+            }
+        }
+    }
+    (a <= b).then_some((a, b))
 }
 
 #[inline(always)]

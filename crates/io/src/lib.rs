@@ -1,1 +1,32 @@
-//! placeholder
+//! `mdwt-io` turns files into core types and images into files. It sits above
+//! `mdwt-core`, whose types it produces, and below `mdwt-accel`, `mdwt-integrator`
+//! and the `mdwt` CLI, which never touch a file format themselves.
+//!
+//! - [`raw`]: raw voxel files with the layout in the name or given explicitly
+//!   (SPEC section 1), checked for size and memory before anything is allocated.
+//! - [`tf_file`]: transfer functions from native JSON, ParaView exports or built-in
+//!   colour-map names (SPEC section 2), returned with warnings as [`TfLoad`].
+//! - [`manifest`]: the volume description object of SPEC section 3 (`MDWT_volume`),
+//!   on its own as a `volume.json` manifest, with a cache that loads each raw file once.
+//! - [`png_file`], [`exr_file`], [`image_file`]: image output (SPEC section 6) and
+//!   reading back for tests and benchmarks.
+//!
+//! Every failure is an [`IoError`] whose message begins with the file it is about.
+
+pub mod error;
+pub mod exr_file;
+pub mod image_file;
+pub mod manifest;
+pub mod png_file;
+pub mod raw;
+pub mod tf_file;
+
+pub use error::{IoError, Result};
+pub use exr_file::{read_exr_rgba, write_exr};
+pub use image_file::write_image;
+pub use png_file::{read_png, write_png};
+pub use raw::{
+    RawLayout, RawOptions, load_raw_channel, load_raw_volume, parse_raw_name, parse_scalar_type,
+    write_raw,
+};
+pub use tf_file::{TfLoad, load_tf, parse_tf_json, tf_from_arg, tf_from_value, tf_to_json};

@@ -1,0 +1,125 @@
+//! Per-macrocell value ranges of every channel of a volume.
+
+use glam::UVec3;
+use mdwt_core::Volume;
+use rayon::prelude::*;
+
+/// A coarse grid over a volume: macrocell `c` covers voxels `[c·M, (c+1)·M)` on each
+/// axis (the last cell may be partial) and stores, per channel, the finite min/max of
+/// every voxel a trilinear stencil at a point inside the cell can touch, that is the
+/// voxels `[c·M − 1, (c+1)·M]` clamped to the grid (the one-voxel apron).
+#[derive(Clone, Debug)]
+pub struct MacrocellGrid {
+    cell_dims: UVec3,
+    size: u32,
+    channels: usize,
+    /// `[min, max]` per cell per channel, cell-major; an empty range is `[+inf, −inf]`.
+    ranges: Vec<[f32; 2]>,
+}
+
+impl MacrocellGrid {
+    /// Builds the ranges of `volume` for macrocells of `size³` voxels, in parallel over
+    /// cells. `size` must be at least 1.
+    pub fn build(volume: &Volume, size: u32) -> Self {
+        let size = size.max(1);
+        let d = volume.dims();
+        let cell_dims = UVec3::new(d.x.div_ceil(size), d.y.div_ceil(size), d.z.div_ceil(size));
+        let channels = volume.num_channels();
+        let count = (cell_dims.x * cell_dims.y * cell_dims.z) as usize;
+        let mut ranges = vec![[f32::INFINITY, f32::NEG_INFINITY]; count * channels];
+        ranges
+            .par_chunks_mut(channels)
+            .enumerate()
+            .for_each(|(cell, out)| {
+                let c = unlinear(cell as u32, cell_dims);
+                let lo = (c * size).saturating_sub(UVec3::ONE);
+                let hi = (c + 1) * size;
+                for (n, ch) in volume.channels().iter().enumerate() {
+                    if let Some((a, b)) = ch.block_range(lo, hi) {
+                        out[n] = [a, b];
+                    }
+                }
+            });
+        Self {
+            cell_dims,
+            size,
+            channels,
+            ranges,
+        }
+    }
+
+    /// Cells per axis.
+    pub fn cell_dims(&self) -> UVec3 {
+        self.cell_dims
+    }
+
+    /// Number of cells.
+    pub fn num_cells(&self) -> usize {
+        (self.cell_dims.x * self.cell_dims.y * self.cell_dims.z) as usize
+    }
+
+    /// Macrocell edge length in voxels.
+    pub fn size(&self) -> u32 {
+        self.size
+    }
+
+    /// Number of channels.
+    pub fn num_channels(&self) -> usize {
+        self.channels
+    }
+
+    /// `[min, max]` of channel `n` in cell `cell` (linear index); `min > max` when
+    /// the cell holds no finite value of that channel.
+    #[inline]
+    pub fn range(&self, cell: usize, n: usize) -> [f32; 2] {
+        self.ranges[cell * self.channels + n]
+    }
+
+    /// Bytes of range storage (the paper's "macrocells" column).
+    pub fn bytes(&self) -> usize {
+        self.ranges.len() * std::mem::size_of::<[f32; 2]>()
+    }
+
+    /// Linear index of cell `c`.
+    #[inline]
+    pub fn linear(&self, c: UVec3) -> u32 {
+        c.x + self.cell_dims.x * (c.y + self.cell_dims.y * c.z)
+    }
+}
+
+fn unlinear(i: u32, d: UVec3) -> UVec3 {
+    UVec3::new(i % d.x, (i / d.x) % d.y, i / (d.x * d.y))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3;
+    use mdwt_core::{Channel, VoxelData};
+    use std::sync::Arc;
+
+    #[test]
+    fn ranges_include_the_apron() {
+        // 8 voxels along x with value = index; macrocells of 4 voxels.
+        let d = UVec3::new(8, 1, 1);
+        let ch = Channel::new("x", d, VoxelData::U8((0..8).collect())).unwrap();
+        let v = Volume::new(d, Vec3::ONE, vec![Arc::new(ch)]).unwrap();
+        let g = MacrocellGrid::build(&v, 4);
+        assert_eq!(g.cell_dims(), UVec3::new(2, 1, 1));
+        assert_eq!(g.range(0, 0), [0.0, 4.0]);
+        assert_eq!(g.range(1, 0), [3.0, 7.0]);
+        assert_eq!(g.bytes(), 2 * 8);
+    }
+
+    #[test]
+    fn all_non_finite_cells_are_empty() {
+        let d = UVec3::new(4, 1, 1);
+        let v = vec![f32::NAN, f32::NAN, f32::NAN, 1.0];
+        let ch = Channel::new("x", d, VoxelData::F32(v)).unwrap();
+        let v = Volume::new(d, Vec3::ONE, vec![Arc::new(ch)]).unwrap();
+        let g = MacrocellGrid::build(&v, 2);
+        let [a, b] = g.range(0, 0);
+        assert!(a > b);
+        assert_eq!(g.range(1, 0), [1.0, 1.0]);
+    }
+}

@@ -1,0 +1,223 @@
+//! Extinction majorants per macrocell: per channel, summed, and max over channels.
+
+use crate::macrocell::MacrocellGrid;
+use mdwt_core::BakedTf;
+use rayon::prelude::*;
+
+/// Majorants of one volume under one set of transfer functions. For each macrocell it
+/// holds `N` per-channel majorants (N-DDA and 1-DDA read these), their sum (the
+/// cumulative method #3 and shadow rays through the density blend) and their max (the
+/// max and mix blends, whose extinction is `max_m σ_m`).
+#[derive(Clone, Debug)]
+pub struct MajorantGrid {
+    channels: usize,
+    per_channel: Vec<f32>,
+    sum: Vec<f32>,
+    max: Vec<f32>,
+}
+
+impl MajorantGrid {
+    /// Computes majorants from the cached ranges: for channel `n` of a cell,
+    /// [`BakedTf::max_sigma`] over the cell's range, which bounds `σ_n` at every point
+    /// of the cell. No voxel is read.
+    pub fn build(cells: &MacrocellGrid, tfs: &[BakedTf]) -> Self {
+        assert_eq!(
+            tfs.len(),
+            cells.num_channels(),
+            "one transfer function per channel"
+        );
+        let n = tfs.len();
+        let mut per_channel = vec![0.0f32; cells.num_cells() * n];
+        per_channel
+            .par_chunks_mut(n)
+            .enumerate()
+            .for_each(|(cell, out)| {
+                for (k, tf) in tfs.iter().enumerate() {
+                    let [lo, hi] = cells.range(cell, k);
+                    out[k] = tf.max_sigma(lo, hi);
+                }
+            });
+        // Summing in f32 can round below the exact sum; one ulp of headroom per term
+        // keeps the sum a true bound of Σ σ_n.
+        let pad = 1.0 + n as f32 * f32::EPSILON;
+        let sum = per_channel
+            .chunks(n)
+            .map(|m| m.iter().sum::<f32>() * pad)
+            .collect();
+        let max = per_channel
+            .chunks(n)
+            .map(|m| m.iter().fold(0.0f32, |a, &b| a.max(b)))
+            .collect();
+        Self {
+            channels: n,
+            per_channel,
+            sum,
+            max,
+        }
+    }
+
+    /// Number of channels.
+    pub fn num_channels(&self) -> usize {
+        self.channels
+    }
+
+    /// The `N` per-channel majorants of `cell`.
+    #[inline(always)]
+    pub fn channels(&self, cell: u32) -> &[f32] {
+        let i = cell as usize * self.channels;
+        &self.per_channel[i..i + self.channels]
+    }
+
+    /// Majorant of channel `n` in `cell`.
+    #[inline(always)]
+    pub fn channel(&self, cell: u32, n: usize) -> f32 {
+        self.per_channel[cell as usize * self.channels + n]
+    }
+
+    /// Bound of `Σ_n σ_n` in `cell`.
+    #[inline(always)]
+    pub fn sum(&self, cell: u32) -> f32 {
+        self.sum[cell as usize]
+    }
+
+    /// Bound of `max_n σ_n` in `cell`.
+    #[inline(always)]
+    pub fn max(&self, cell: u32) -> f32 {
+        self.max[cell as usize]
+    }
+
+    /// Bytes of the per-channel majorants (the paper's "majorants" column for
+    /// methods #1 and #2).
+    pub fn per_channel_bytes(&self) -> usize {
+        self.per_channel.len() * 4
+    }
+
+    /// Bytes of one single-majorant grid (summed or max), the cumulative method's
+    /// "majorants" column.
+    pub fn single_bytes(&self) -> usize {
+        self.sum.len() * 4
+    }
+
+    /// Bytes of all majorant storage held.
+    pub fn bytes(&self) -> usize {
+        (self.per_channel.len() + self.sum.len() + self.max.len()) * 4
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::{UVec3, Vec3};
+    use mdwt_core::{Channel, Rng, TransferFunction, Volume, VoxelData};
+    use proptest::prelude::*;
+    use std::sync::Arc;
+
+    /// A TF with random sorted control points, some of them steps.
+    fn random_tf(rng: &mut Rng) -> TransferFunction {
+        let k = 1 + (rng.next_u32() % 6) as usize;
+        let mut xs: Vec<f32> = (0..k).map(|_| rng.next_f32()).collect();
+        xs.sort_by(f32::total_cmp);
+        if k > 2 && rng.next_f32() < 0.5 {
+            xs[1] = xs[2]; // a step
+        }
+        let opacity = xs.iter().map(|&x| [x, rng.next_f32()]).collect();
+        let color = vec![[0.0, rng.next_f32(), rng.next_f32(), rng.next_f32()]];
+        let mut tf = TransferFunction::new(color, opacity).with_opacity_scale(4.0 * rng.next_f32());
+        if rng.next_f32() < 0.5 {
+            let a = rng.next_f32() as f64 * 100.0;
+            tf = tf.with_domain(a, a + 1.0 + rng.next_f32() as f64 * 200.0);
+        }
+        tf
+    }
+
+    fn random_channel(dims: UVec3, rng: &mut Rng, kind: u32) -> Channel {
+        let n = (dims.x * dims.y * dims.z) as usize;
+        let data = match kind % 3 {
+            0 => VoxelData::U8((0..n).map(|_| (rng.next_u32() % 256) as u8).collect()),
+            1 => VoxelData::I16(
+                (0..n)
+                    .map(|_| (rng.next_u32() % 600) as i16 - 300)
+                    .collect(),
+            ),
+            _ => VoxelData::F32(
+                (0..n)
+                    .map(|_| {
+                        if rng.next_f32() < 0.02 {
+                            f32::NAN
+                        } else {
+                            rng.next_f32() * 300.0 - 20.0
+                        }
+                    })
+                    .collect(),
+            ),
+        };
+        Channel::new("r", dims, data).unwrap()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+        #[test]
+        fn majorants_bound_the_density_everywhere(
+            seed in any::<u64>(), dx in 1u32..12, dy in 1u32..12, dz in 1u32..12,
+            m in 1u32..6, channels in 1usize..4, unit in 0.25f32..4.0,
+        ) {
+            let mut rng = Rng::new(seed, 1);
+            let dims = UVec3::new(dx, dy, dz);
+            let chans: Vec<_> = (0..channels).map(|c| Arc::new(random_channel(dims, &mut rng, c as u32 + seed as u32))).collect();
+            let volume = Volume::new(dims, Vec3::ONE, chans).unwrap();
+            let tfs: Vec<BakedTf> = volume
+                .channels()
+                .iter()
+                .map(|c| BakedTf::new(&random_tf(&mut rng), c.range(), unit))
+                .collect();
+            let cells = MacrocellGrid::build(&volume, m);
+            let maj = MajorantGrid::build(&cells, &tfs);
+            let cd = cells.cell_dims();
+            for cz in 0..cd.z { for cy in 0..cd.y { for cx in 0..cd.x {
+                let c = UVec3::new(cx, cy, cz);
+                let lo = (c * m).as_vec3();
+                let hi = ((c + 1) * m).min(dims).as_vec3();
+                let cell = cells.linear(c);
+                for s in 0..48 {
+                    // Interior points, then points on and within an ulp of the faces.
+                    let mut q = lo + (hi - lo) * Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32());
+                    if s % 2 == 1 {
+                        let axis = (rng.next_u32() % 3) as usize;
+                        q[axis] = if rng.next_f32() < 0.5 { lo[axis] } else { hi[axis] };
+                        if s % 4 == 3 { q[axis] = f32::from_bits(q[axis].to_bits().saturating_sub(1)).max(lo[axis]); }
+                    }
+                    let mut total = 0.0;
+                    let mut largest = 0.0f32;
+                    for (n, tf) in tfs.iter().enumerate() {
+                        let sigma = tf.sigma(volume.channels()[n].sample(q));
+                        prop_assert!(sigma <= maj.channel(cell, n), "cell {c} ch {n} at {q}: {sigma} > {}", maj.channel(cell, n));
+                        total += sigma;
+                        largest = largest.max(sigma);
+                    }
+                    prop_assert!(total <= maj.sum(cell));
+                    prop_assert!(largest <= maj.max(cell));
+                }
+            }}}
+        }
+    }
+
+    #[test]
+    fn changing_a_tf_recomputes_from_ranges() {
+        let dims = UVec3::new(4, 4, 4);
+        let ch =
+            Channel::new("x", dims, VoxelData::U8((0..64).map(|i| i as u8).collect())).unwrap();
+        let volume = Volume::new(dims, Vec3::ONE, vec![Arc::new(ch)]).unwrap();
+        let cells = MacrocellGrid::build(&volume, 2);
+        let opaque = TransferFunction::new(vec![[0.0, 1.0, 1.0, 1.0]], vec![[0.0, 1.0]]);
+        let clear = TransferFunction::new(vec![[0.0, 1.0, 1.0, 1.0]], vec![[0.0, 0.0]]);
+        let a = MajorantGrid::build(
+            &cells,
+            &[BakedTf::new(&opaque, volume.channels()[0].range(), 1.0)],
+        );
+        let b = MajorantGrid::build(
+            &cells,
+            &[BakedTf::new(&clear, volume.channels()[0].range(), 1.0)],
+        );
+        assert!((0..8).all(|c| a.channel(c, 0) == 1.0 && b.channel(c, 0) == 0.0));
+    }
+}

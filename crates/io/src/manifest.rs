@@ -1,0 +1,311 @@
+//! The volume description object of SPEC section 3 (the `MDWT_volume` glTF extension),
+//! read from a glTF node or on its own as a *volume manifest*: a `volume.json` file,
+//! or a directory holding one, so that `mdwt render examples/brain` works.
+//!
+//! ```json
+//! { "dims": [99, 117, 95], "spacing": [2, 2, 2], "macrocell_size": 8,
+//!   "channels": [ { "uri": "t1_99x117x95_uint8.raw", "transfer_function": "t1.json" },
+//!                 { "uri": "gm_99x117x95_uint8.raw", "type": "uint8",
+//!                   "transfer_function": { "color": [[0, 1, 0, 0]], "opacity": [[0, 0], [1, 0.5]] } } ] }
+//! ```
+
+use crate::error::{IoError, Result};
+use crate::raw::{RawOptions, load_raw_channel, parse_scalar_type};
+use crate::tf_file::{TfLoad, load_tf, tf_from_value};
+use glam::{UVec3, Vec3};
+use mdwt_core::{Channel, TransferFunction, Volume};
+use serde::Deserialize;
+use serde_json::Value;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// The file a volume directory must hold.
+pub const MANIFEST_NAME: &str = "volume.json";
+
+/// The `MDWT_volume` object as written.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VolumeSpec {
+    /// Grid dimensions; may be omitted when every channel's file name carries them.
+    #[serde(default)]
+    pub dims: Option<[u32; 3]>,
+    /// Voxel spacing (default 1, 1, 1).
+    #[serde(default)]
+    pub spacing: Option<[f32; 3]>,
+    /// The channels, in order.
+    pub channels: Vec<ChannelSpec>,
+    /// Macrocell edge in voxels.
+    #[serde(default)]
+    pub macrocell_size: Option<u32>,
+}
+
+/// One channel of a [`VolumeSpec`].
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ChannelSpec {
+    /// Raw file, relative to the describing file.
+    pub uri: String,
+    /// Voxel type; may be omitted when the file name carries it.
+    #[serde(rename = "type", default)]
+    pub scalar_type: Option<String>,
+    /// A TF file path (relative) or an inline TF object.
+    #[serde(default)]
+    pub transfer_function: Option<Value>,
+}
+
+/// A volume loaded from a description, with its per-channel TFs.
+#[derive(Clone, Debug)]
+pub struct LoadedVolume {
+    /// The volume.
+    pub volume: Volume,
+    /// One entry per channel; `None` where the description gives no TF.
+    pub transfer_functions: Vec<Option<TransferFunction>>,
+    /// The description's macrocell size, if any.
+    pub macrocell_size: Option<u32>,
+    /// Approximations made while loading TFs.
+    pub warnings: Vec<String>,
+}
+
+/// Raw channels already loaded, keyed by file and layout, so that a file used by
+/// several volume instances is read once and shared.
+#[derive(Default, Debug)]
+pub struct ChannelCache {
+    loaded: HashMap<(PathBuf, RawOptions), Arc<Channel>>,
+}
+
+impl ChannelCache {
+    /// The channel of `path` under `opts`, loading it on first use.
+    pub fn get(&mut self, path: &Path, opts: &RawOptions) -> Result<Arc<Channel>> {
+        let key = (
+            std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf()),
+            *opts,
+        );
+        if let Some(c) = self.loaded.get(&key) {
+            return Ok(c.clone());
+        }
+        let c = Arc::new(load_raw_channel(path, opts)?);
+        self.loaded.insert(key, c.clone());
+        Ok(c)
+    }
+
+    /// Number of distinct channels loaded.
+    pub fn len(&self) -> usize {
+        self.loaded.len()
+    }
+
+    /// Whether nothing was loaded.
+    pub fn is_empty(&self) -> bool {
+        self.loaded.is_empty()
+    }
+}
+
+fn invalid(origin: &str, problem: impl Into<String>) -> IoError {
+    IoError::Invalid {
+        origin: origin.to_string(),
+        problem: problem.into(),
+    }
+}
+
+/// Loads the volume a [`VolumeSpec`] describes. URIs are relative to `base`; `origin`
+/// (the describing file, or a glTF node) starts every message.
+pub fn load_volume_spec(
+    spec: &VolumeSpec,
+    base: &Path,
+    origin: &str,
+    cache: &mut ChannelCache,
+) -> Result<LoadedVolume> {
+    if spec.channels.is_empty() {
+        return Err(invalid(
+            origin,
+            "a volume needs at least one channel (\"channels\" is empty)",
+        ));
+    }
+    if spec.macrocell_size == Some(0) {
+        return Err(invalid(origin, "macrocell_size must be at least 1"));
+    }
+    let spacing = Vec3::from_array(spec.spacing.unwrap_or([1.0; 3]));
+    if !(spacing.is_finite() && spacing.min_element() > 0.0) {
+        return Err(invalid(
+            origin,
+            format!("spacing {spacing} must be positive"),
+        ));
+    }
+    let mut channels = Vec::with_capacity(spec.channels.len());
+    let mut tfs = Vec::with_capacity(spec.channels.len());
+    let mut warnings = Vec::new();
+    for (i, ch) in spec.channels.iter().enumerate() {
+        let path = resolve_uri(base, &ch.uri, origin)?;
+        let scalar_type = match &ch.scalar_type {
+            Some(t) => Some(parse_scalar_type(t, &format!("{origin}: channel {i}"))?),
+            None => None,
+        };
+        let opts = RawOptions {
+            dims: spec.dims.map(UVec3::from_array),
+            scalar_type,
+        };
+        let channel = cache.get(&path, &opts)?;
+        if let Some(first) = channels.first().map(|c: &Arc<Channel>| c.dims()) {
+            if channel.dims() != first {
+                return Err(invalid(
+                    origin,
+                    format!(
+                        "channel {i} ({}) has dims {} but channel 0 has {}",
+                        ch.uri,
+                        channel.dims(),
+                        first
+                    ),
+                ));
+            }
+        }
+        channels.push(channel);
+        let tf = match &ch.transfer_function {
+            None => None,
+            Some(Value::String(p)) => Some(load_tf(&resolve_uri(base, p, origin)?)?),
+            Some(v) => Some(tf_from_value(
+                v,
+                &format!("{origin}: channel {i} transfer_function"),
+            )?),
+        };
+        tfs.push(tf.map(|TfLoad { tf, warnings: w }| {
+            warnings.extend(w);
+            tf
+        }));
+    }
+    let dims = channels[0].dims();
+    let volume = Volume::new(dims, spacing, channels).map_err(|source| IoError::Volume {
+        origin: origin.into(),
+        source,
+    })?;
+    Ok(LoadedVolume {
+        volume,
+        transfer_functions: tfs,
+        macrocell_size: spec.macrocell_size,
+        warnings,
+    })
+}
+
+/// A URI relative to `base`; only plain relative or absolute file paths are accepted.
+fn resolve_uri(base: &Path, uri: &str, origin: &str) -> Result<PathBuf> {
+    if uri.contains("://") || uri.starts_with("data:") {
+        return Err(invalid(
+            origin,
+            format!("uri `{uri}`: only file paths are supported"),
+        ));
+    }
+    Ok(base.join(uri))
+}
+
+/// Loads a volume manifest: a JSON file with a [`VolumeSpec`], or a directory holding
+/// [`MANIFEST_NAME`].
+pub fn load_volume_path(path: &Path) -> Result<LoadedVolume> {
+    let file = if path.is_dir() {
+        path.join(MANIFEST_NAME)
+    } else {
+        path.to_path_buf()
+    };
+    let ext = file
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    if ext == "gltf" || ext == "glb" {
+        return Err(invalid(
+            &file.display().to_string(),
+            "glTF scenes are not supported yet; give a volume directory, a volume.json or --raw files",
+        ));
+    }
+    let text = std::fs::read_to_string(&file).map_err(|e| IoError::file(&file, e))?;
+    let origin = file.display().to_string();
+    let spec: VolumeSpec = serde_json::from_str(&text).map_err(|source| IoError::Json {
+        origin: origin.clone(),
+        what: "not a volume description",
+        line: source.line(),
+        column: source.column(),
+        source,
+    })?;
+    let base = file.parent().unwrap_or(Path::new("."));
+    load_volume_spec(&spec, base, &origin, &mut ChannelCache::default())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::raw::write_raw;
+    use mdwt_core::VoxelData;
+
+    fn write_dir() -> tempfile::TempDir {
+        let dir = tempfile::tempdir().unwrap();
+        write_raw(
+            &dir.path().join("a_2x2x2_uint8.raw"),
+            &VoxelData::U8(vec![1; 8]),
+        )
+        .unwrap();
+        write_raw(
+            &dir.path().join("b_2x2x2_float32.raw"),
+            &VoxelData::F32(vec![0.5; 8]),
+        )
+        .unwrap();
+        std::fs::write(
+            dir.path().join("a.json"),
+            r#"{"color": [[0, 1, 0, 0]], "opacity": [[0, 0], [1, 1]]}"#,
+        )
+        .unwrap();
+        dir
+    }
+
+    #[test]
+    fn loads_a_directory_with_file_and_inline_tfs() {
+        let dir = write_dir();
+        let manifest = r#"{ "spacing": [2, 2, 2], "channels": [
+            { "uri": "a_2x2x2_uint8.raw", "transfer_function": "a.json" },
+            { "uri": "b_2x2x2_float32.raw", "transfer_function": { "color": [[0, 0, 1, 0]], "opacity": [[0, 0.5]] } },
+            { "uri": "a_2x2x2_uint8.raw" } ], "macrocell_size": 4 }"#;
+        std::fs::write(dir.path().join(MANIFEST_NAME), manifest).unwrap();
+        let v = load_volume_path(dir.path()).unwrap();
+        assert_eq!(v.volume.num_channels(), 3);
+        assert_eq!(v.volume.spacing(), Vec3::splat(2.0));
+        assert!(v.transfer_functions[0].is_some() && v.transfer_functions[1].is_some());
+        assert!(v.transfer_functions[2].is_none());
+        assert_eq!(v.macrocell_size, Some(4));
+        // The same file twice is one shared channel.
+        assert!(Arc::ptr_eq(
+            &v.volume.channels()[0],
+            &v.volume.channels()[2]
+        ));
+    }
+
+    #[test]
+    fn bad_manifests_name_the_file_and_problem() {
+        let dir = write_dir();
+        let cases = [
+            (r#"{ "channels": [] }"#, "at least one channel"),
+            (
+                r#"{ "channels": [ { "uri": "missing_2x2x2_uint8.raw" } ] }"#,
+                "missing_2x2x2_uint8.raw",
+            ),
+            (
+                r#"{ "channels": [ { "uri": "a_2x2x2_uint8.raw", "type": "uint9" } ] }"#,
+                "uint9",
+            ),
+            (
+                r#"{ "dims": [3, 2, 2], "channels": [ { "uri": "a_2x2x2_uint8.raw" } ] }"#,
+                "bytes",
+            ),
+            (
+                r#"{ "channels": [ { "uri": "a_2x2x2_uint8.raw" } ], "colour": 1 }"#,
+                "colour",
+            ),
+            (r#"{ "channels": [ "#, "volume.json"),
+        ];
+        for (text, needle) in cases {
+            std::fs::write(dir.path().join(MANIFEST_NAME), text).unwrap();
+            let e = load_volume_path(dir.path()).unwrap_err().to_string();
+            assert!(
+                e.contains(needle) && e.contains("volume.json") || e.contains(needle),
+                "{text}: {e}"
+            );
+            assert!(!e.contains('\n'), "{e}");
+        }
+    }
+}
