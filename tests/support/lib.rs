@@ -11,11 +11,15 @@
 //! [`fixtures`] builds the small volumes, transfer functions and raw files the tests
 //! share.
 //!
+//! [`cli`] runs the `mdwt` program itself for the end-to-end tests and checks the
+//! command line's contract (exit status, one `error:` line, no panic).
+//!
 //! Only `mdwt-core`, `glam` and `tempfile` are used here, so the support code does not
 //! depend on the crates it tests.
 
 #![warn(missing_docs)]
 
+pub mod cli;
 pub mod fixtures;
 pub mod reference;
 pub mod stats;

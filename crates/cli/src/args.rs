@@ -39,7 +39,7 @@ pub struct VolumeArgs {
     #[arg(long = "type", value_name = "T")]
     pub scalar_type: Option<String>,
     /// Voxel spacing in world units.
-    #[arg(long, value_name = "SX,SY,SZ", value_parser = parse_vec3)]
+    #[arg(long, value_name = "SX,SY,SZ", value_parser = parse_vec3, allow_hyphen_values = true)]
     pub spacing: Option<[f32; 3]>,
     /// Macrocell edge length in voxels.
     #[arg(long, value_name = "N", default_value_t = 8, value_parser = clap::value_parser!(u32).range(1..=4096))]
@@ -74,13 +74,17 @@ pub struct RenderArgs {
     #[arg(long, default_value = "1dda")]
     pub method: String,
     /// Camera: eye, target, up and vertical field of view in degrees.
-    #[arg(long, value_name = "EX,EY,EZ,TX,TY,TZ,UX,UY,UZ,FOVY_DEG", value_parser = parse_camera)]
+    #[arg(long, value_name = "EX,EY,EZ,TX,TY,TZ,UX,UY,UZ,FOVY_DEG", value_parser = parse_camera, allow_hyphen_values = true)]
     pub camera: Option<[f32; 10]>,
     /// Background colour.
-    #[arg(long, value_name = "R,G,B", value_parser = parse_vec3)]
+    #[arg(long, value_name = "R,G,B", value_parser = parse_vec3, allow_hyphen_values = true)]
     pub background: Option<[f32; 3]>,
     /// World units per unit of TF opacity.
-    #[arg(long = "unit-distance", value_name = "D")]
+    #[arg(
+        long = "unit-distance",
+        value_name = "D",
+        allow_negative_numbers = true
+    )]
     pub unit_distance: Option<f32>,
     /// Random seed: same seed, same image.
     #[arg(long, default_value_t = 0)]
@@ -89,7 +93,11 @@ pub struct RenderArgs {
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024))]
     pub threads: Option<u32>,
     /// Stop after this many seconds (at least one sample per pixel is taken).
-    #[arg(long = "time-limit", value_name = "SECONDS")]
+    #[arg(
+        long = "time-limit",
+        value_name = "SECONDS",
+        allow_negative_numbers = true
+    )]
     pub time_limit: Option<f64>,
     /// Write render statistics as JSON.
     #[arg(long, value_name = "FILE.json")]
@@ -121,15 +129,13 @@ where
     Cli::try_parse_from(args).map_err(|e| {
         use clap::error::ErrorKind;
         match e.kind() {
-            ErrorKind::DisplayHelp
-            | ErrorKind::DisplayVersion
-            | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+            ErrorKind::DisplayHelp | ErrorKind::DisplayVersion => {
                 let _ = e.print();
-                if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
-                    ExitCode::from(2)
-                } else {
-                    ExitCode::SUCCESS
-                }
+                ExitCode::SUCCESS
+            }
+            ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+                eprintln!("error: missing command: render, info or bench (see `mdwt --help`)");
+                ExitCode::from(2)
             }
             _ => {
                 let text = e.render().to_string();

@@ -84,11 +84,13 @@ pub fn load(args: &VolumeArgs, tfs: &[String]) -> Result<Input, CliError> {
                 return Err(CliError(format!("--spacing: {spacing} must be positive")));
             }
             let volume = load_raw_volume(&args.raw, &opts, spacing)?;
-            let mut tf_list = Vec::new();
-            for arg in tfs {
+            // Channels without a --tf get default maps here, as for manifests: every
+            // consumer of the scene (`info` too) sees one TF per channel.
+            let mut tf_list = vec![None; volume.num_channels()];
+            for (slot, arg) in tf_list.iter_mut().zip(tfs) {
                 let t = mdwt_io::tf_file::tf_from_arg(arg)?;
                 warnings.extend(t.warnings);
-                tf_list.push(t.tf);
+                *slot = Some(t.tf);
             }
             let label = args
                 .raw
@@ -96,7 +98,10 @@ pub fn load(args: &VolumeArgs, tfs: &[String]) -> Result<Input, CliError> {
                 .map(|p| p.display().to_string())
                 .collect::<Vec<_>>()
                 .join(", ");
-            (Scene::from_volume(Arc::new(volume), tf_list), label)
+            (
+                Scene::from_volume(Arc::new(volume), complete(&tf_list)),
+                label,
+            )
         }
         (None, true) => {
             if !tfs.is_empty() {

@@ -26,6 +26,13 @@ pub fn run(a: RenderArgs) -> Result<(), CliError> {
             )));
         }
     }
+    if let Some(d) = a.unit_distance {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(CliError(format!(
+                "--unit-distance: {d} must be a positive number of world units"
+            )));
+        }
+    }
     let mut input = input::load(&a.volume, &a.tf)?;
     if !a.quiet {
         for w in &input.warnings {
@@ -33,12 +40,17 @@ pub fn run(a: RenderArgs) -> Result<(), CliError> {
         }
     }
     if let Some(c) = a.camera {
-        input.scene.camera = Some(Camera::look_at(
+        let camera = Camera::look_at(
             Vec3::new(c[0], c[1], c[2]),
             Vec3::new(c[3], c[4], c[5]),
             Vec3::new(c[6], c[7], c[8]),
             c[9],
-        ));
+        );
+        // Checked here so that the message names the flag, not the scene.
+        camera
+            .validate()
+            .map_err(|e| CliError(format!("--camera: {e}")))?;
+        input.scene.camera = Some(camera);
     }
     let settings = RenderSettings {
         width: a.width,
@@ -50,13 +62,16 @@ pub fn run(a: RenderArgs) -> Result<(), CliError> {
         background: a.background.map(Vec3::from_array),
         unit_distance: a.unit_distance,
         threads: a.threads.map(|t| t as usize),
-        jitter: true,
+        ..RenderSettings::default()
     };
     let mut renderer = Renderer::new(&input.scene, settings)
         .map_err(|e| CliError(format!("{}: {e}", input.label)))?;
 
     let start = Instant::now();
-    let limit = a.time_limit.map(Duration::from_secs_f64);
+    // Checked positive above; a limit too large for a `Duration` is no limit.
+    let limit = a
+        .time_limit
+        .and_then(|t| Duration::try_from_secs_f64(t).ok());
     let mut progress = Progress::new(a.spp, a.quiet);
     while renderer.samples_done() < a.spp {
         renderer.render_pass(1);

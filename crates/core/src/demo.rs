@@ -1,7 +1,7 @@
 //! The built-in demo scene: a procedural three-channel volume, so that the first
 //! command a new user types makes a picture (SPEC section 7).
 //!
-//! Channel 0 is a rippled spherical shell (warm colours), channel 1 a handful of
+//! Channel 0 is a banded spherical shell (warm colours), channel 1 a handful of
 //! Gaussian blobs (blue), channel 2 a helical tube (green). The helix pierces the shell
 //! and two blobs straddle it, so channels overlap and density blending shows.
 
@@ -26,13 +26,11 @@ const BLOBS: [([f32; 3], f32); 6] = [
 ];
 
 fn shell(p: Vec3) -> f32 {
+    // Latitude bands on a sphere: the gaps between them show what lies inside.
     let r = p.length();
-    let ripple = 0.55
-        + 0.45
-            * ((5.0 * p.x).sin() * (5.0 * p.y).sin() * (5.0 * p.z).sin())
-                .abs()
-                .sqrt();
-    (-((r - 0.7) / 0.06).powi(2)).exp() * ripple
+    let latitude = (p.z / r.max(1e-6)).asin();
+    let bands = (0.5 + 0.5 * (9.0 * latitude).cos()).powi(2);
+    (-((r - 0.72) / 0.06).powi(2)).exp() * bands
 }
 
 fn blobs(p: Vec3) -> f32 {
@@ -106,13 +104,11 @@ pub fn demo_scene() -> Scene {
     let volume = Arc::new(demo_volume());
     let bounds = volume.bounds();
     let mut scene = Scene::from_volume(volume, demo_transfer_functions());
-    scene.camera = Some(Camera::frame_from(
-        &bounds,
-        1.0,
-        Vec3::new(0.55, 0.45, 1.0),
-        Vec3::Y,
-        30.0,
-    ));
+    // Close enough that the shell fills most of a square image.
+    let view = Vec3::new(0.55, 0.45, 1.0).normalize();
+    let c = bounds.center();
+    let eye = c + view * 2.1 * bounds.extent().x;
+    scene.camera = Some(Camera::look_at(eye, c, Vec3::Y, 30.0));
     scene
 }
 

@@ -11,7 +11,9 @@ pub mod camera;
 pub mod colormap;
 pub mod demo;
 pub mod image;
+pub mod light;
 pub mod math;
+pub mod metrics;
 pub mod rng;
 pub mod scene;
 pub mod tf;
@@ -19,10 +21,11 @@ pub mod volume;
 
 pub use camera::Camera;
 pub use image::Image;
+pub use light::Light;
 pub use math::{Aabb, Ray};
 pub use rng::Rng;
 pub use scene::{Scene, VolumeInstance};
-pub use tf::{BakedTf, TfError, TransferFunction};
+pub use tf::{BakedTf, Shading, TfError, TransferFunction};
 pub use volume::{Channel, ScalarType, ValueRange, Volume, VolumeError, VoxelData};
 
 /// Re-export of the math crate, so hosts use the same `glam` version as mdwt.

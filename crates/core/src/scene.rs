@@ -1,6 +1,7 @@
 //! The in-memory scene description: what loaders produce and the renderer consumes.
 
 use crate::camera::Camera;
+use crate::light::Light;
 use crate::math::Aabb;
 use crate::tf::TransferFunction;
 use crate::volume::Volume;
@@ -57,6 +58,10 @@ pub struct Scene {
     pub background: Option<Vec3>,
     /// World units per unit of TF opacity, if the scene sets it (default 1).
     pub unit_distance: Option<f32>,
+    /// Lights; none means unshaded emission (`S = 1`).
+    pub lights: Vec<Light>,
+    /// Ambient term of the shading, if the scene sets it (default 0.1).
+    pub ambient: Option<f32>,
 }
 
 impl Scene {

@@ -23,10 +23,50 @@ pub struct TransferFunction {
     pub color: Vec<[f32; 4]>,
     /// Opacity control points `[x, a]`, sorted by `x`.
     pub opacity: Vec<[f32; 2]>,
+    /// Blinn–Phong parameters for gradient shading; `None` uses [`Shading::default`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shading: Option<Shading>,
 }
 
 fn one() -> f32 {
     1.0
+}
+
+/// Per-channel Blinn–Phong material for gradient shading (`--gradient-shading`):
+/// `g = diffuse·max(0, n·l) + specular·max(0, n·h)^shininess` on the normal `−∇α`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Shading {
+    /// Diffuse weight.
+    #[serde(default = "default_diffuse")]
+    pub diffuse: f32,
+    /// Specular weight.
+    #[serde(default = "default_specular")]
+    pub specular: f32,
+    /// Specular exponent.
+    #[serde(default = "default_shininess")]
+    pub shininess: f32,
+}
+
+fn default_diffuse() -> f32 {
+    0.8
+}
+fn default_specular() -> f32 {
+    0.2
+}
+fn default_shininess() -> f32 {
+    20.0
+}
+
+impl Default for Shading {
+    /// Mostly diffuse with a soft highlight, as OSPRay's default volume material.
+    fn default() -> Self {
+        Self {
+            diffuse: default_diffuse(),
+            specular: default_specular(),
+            shininess: default_shininess(),
+        }
+    }
 }
 
 /// What is wrong with a transfer function.
@@ -54,6 +94,9 @@ pub enum TfError {
     /// `d0 ≥ d1`.
     #[error("domain [{0}, {1}] must have d0 < d1")]
     BadDomain(f64, f64),
+    /// Negative shading parameters.
+    #[error("shading diffuse, specular and shininess must be ≥ 0")]
+    BadShading,
     /// Negative opacity scale.
     #[error("opacity_scale {0} must be ≥ 0")]
     BadScale(f32),
@@ -68,6 +111,7 @@ impl TransferFunction {
             opacity_scale: 1.0,
             color,
             opacity,
+            shading: None,
         }
     }
 
@@ -98,6 +142,15 @@ impl TransferFunction {
         }
         if self.opacity_scale < 0.0 {
             return Err(TfError::BadScale(self.opacity_scale));
+        }
+        if let Some(s) = &self.shading {
+            let v = [s.diffuse, s.specular, s.shininess];
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(TfError::NotFinite("shading"));
+            }
+            if v.iter().any(|&x| x < 0.0) {
+                return Err(TfError::BadShading);
+            }
         }
         check_points("color", self.color.iter().map(|p| p.as_slice()))?;
         check_points("opacity", self.opacity.iter().map(|p| p.as_slice()))?;
@@ -268,9 +321,12 @@ impl BakedTf {
         a + w * (b - a)
     }
 
-    /// Colour at data value `f`.
+    /// Colour at data value `f` (black for a non-finite value, which has no medium).
     #[inline(always)]
     pub fn color(&self, f: f32) -> Vec3 {
+        if !f.is_finite() {
+            return Vec3::ZERO;
+        }
         let (i, w) = self.lerp_index(f);
         let a = Vec3::from_array(self.color[i]);
         let b = Vec3::from_array(self.color[i + 1]);

@@ -15,13 +15,18 @@
 //! repeatedly for progressive display) and reads [`Renderer::image`].
 
 pub mod error;
+pub mod march;
 pub mod medium;
 pub mod methods;
 pub mod render;
 pub mod settings;
+pub mod shade;
 pub mod track;
+pub mod world;
 
 pub use error::RenderError;
 pub use medium::VolumeMedium;
 pub use render::{RenderStats, Renderer, SampleResult};
-pub use settings::{Method, RenderSettings};
+pub use settings::{Aovs, Blend, Method, RenderSettings, ShadowEstimator};
+pub use shade::Shader;
+pub use world::World;

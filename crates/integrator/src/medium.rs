@@ -3,7 +3,7 @@
 
 use glam::{Affine3A, Vec3};
 use mdwt_accel::{Dda, MacrocellGrid, MajorantGrid};
-use mdwt_core::{Aabb, BakedTf, Ray, TransferFunction, Volume};
+use mdwt_core::{Aabb, BakedTf, Ray, Shading, TransferFunction, Volume};
 use std::sync::Arc;
 
 /// The most channels one instance may have: trackers keep one clock per channel on
@@ -20,7 +20,9 @@ pub struct VolumeMedium {
     volume: Arc<Volume>,
     world_to_grid: Affine3A,
     grid_box: Aabb,
+    min_world_spacing: f32,
     tfs: Vec<BakedTf>,
+    shading: Vec<Shading>,
     cells: Arc<MacrocellGrid>,
     majorants: MajorantGrid,
 }
@@ -51,10 +53,18 @@ impl VolumeMedium {
         let grid_to_world = transform * Affine3A::from_scale(volume.spacing());
         let baked = bake(&volume, tfs, unit_distance);
         let majorants = MajorantGrid::build(&cells, &baked);
+        let m = grid_to_world.matrix3;
+        let min_world_spacing = m
+            .x_axis
+            .length()
+            .min(m.y_axis.length())
+            .min(m.z_axis.length());
         Self {
             grid_box: Aabb::new(Vec3::ZERO, volume.dims().as_vec3()),
+            min_world_spacing,
             world_to_grid: grid_to_world.inverse(),
             volume,
+            shading: tfs.iter().map(|t| t.shading.unwrap_or_default()).collect(),
             tfs: baked,
             cells,
             majorants,
@@ -65,6 +75,7 @@ impl VolumeMedium {
     /// macrocell ranges, without reading a voxel.
     pub fn set_transfer_functions(&mut self, tfs: &[TransferFunction], unit_distance: f32) {
         self.tfs = bake(&self.volume, tfs, unit_distance);
+        self.shading = tfs.iter().map(|t| t.shading.unwrap_or_default()).collect();
         self.majorants = MajorantGrid::build(&self.cells, &self.tfs);
     }
 
@@ -90,6 +101,11 @@ impl VolumeMedium {
         &self.majorants
     }
 
+    /// The gradient-shading material of channel `n`.
+    pub fn shading(&self, n: usize) -> Shading {
+        self.shading[n]
+    }
+
     /// The baked transfer functions.
     pub fn transfer_functions(&self) -> &[BakedTf] {
         &self.tfs
@@ -102,6 +118,34 @@ impl VolumeMedium {
             self.world_to_grid.transform_point3(ray.origin),
             self.world_to_grid.transform_vector3(ray.dir),
         )
+    }
+
+    /// A world point in grid space.
+    #[inline(always)]
+    pub fn to_grid(&self, p: Vec3) -> Vec3 {
+        self.world_to_grid.transform_point3(p)
+    }
+
+    /// Whether a grid-space point lies in the volume box.
+    #[inline(always)]
+    pub fn contains(&self, q: Vec3) -> bool {
+        q.cmpge(self.grid_box.min).all() && q.cmple(self.grid_box.max).all()
+    }
+
+    /// Linear index of the macrocell holding grid-space point `q` (clamped to the grid).
+    #[inline(always)]
+    pub fn cell_at(&self, q: Vec3) -> u32 {
+        let c = (q / self.cells.size() as f32).floor().as_ivec3();
+        let c = c
+            .clamp(glam::IVec3::ZERO, self.cells.cell_dims().as_ivec3() - 1)
+            .as_uvec3();
+        self.cells.linear(c)
+    }
+
+    /// The smallest voxel spacing in world units (the length of the shortest grid axis
+    /// after the instance transform).
+    pub fn min_world_spacing(&self) -> f32 {
+        self.min_world_spacing
     }
 
     /// The part of `[tmin, tmax]` where the grid-space ray is inside the volume box.
@@ -135,6 +179,24 @@ impl VolumeMedium {
     #[inline]
     pub fn color(&self, n: usize, q: Vec3) -> Vec3 {
         self.tfs[n].color(self.volume.channels()[n].sample(q))
+    }
+
+    /// World-space gradient of channel `n`'s extinction at grid point `q`: central
+    /// differences one voxel apart, one-sided where a neighbour would leave the box.
+    pub fn sigma_gradient(&self, n: usize, q: Vec3) -> Vec3 {
+        let hi = self.grid_box.max;
+        let mut g = Vec3::ZERO;
+        for axis in 0..3 {
+            let mut e = Vec3::ZERO;
+            e[axis] = 1.0;
+            let (a, b) = ((q - e).max(Vec3::ZERO), (q + e).min(hi));
+            let h = b[axis] - a[axis];
+            if h > 0.0 {
+                g[axis] = (self.sigma(n, b) - self.sigma(n, a)) / h;
+            }
+        }
+        // q = W·p + o, so ∂σ/∂p = Wᵀ ∂σ/∂q.
+        self.world_to_grid.matrix3.transpose() * g
     }
 
     /// Bytes of acceleration data: macrocell ranges and majorants.

@@ -19,6 +19,9 @@ pub struct Hit {
     pub channel: usize,
     /// Emitted colour `c` at the collision, before shading.
     pub color: Vec3,
+    /// Index of the volume instance collided with (set by the caller that walks
+    /// several instances; 0 from a single tracker).
+    pub instance: usize,
 }
 
 /// Everything a tracker reads and writes besides the medium.
@@ -45,6 +48,8 @@ pub fn track(method: Method, medium: &VolumeMedium, walk: Walk<'_>) -> Option<Hi
         Method::Cumulative => cumulative(medium, walk),
         Method::BlendMax => blend(medium, walk, false),
         Method::BlendMix => blend(medium, walk, true),
+        // Marchers integrate whole rays (see `crate::march`); they find no collision.
+        Method::RmDensity | Method::RmMax | Method::RmMix => None,
     }
 }
 
@@ -52,6 +57,7 @@ pub fn track(method: Method, medium: &VolumeMedium, walk: Walk<'_>) -> Option<Hi
 fn channel_hit(medium: &VolumeMedium, n: usize, t: f32, ray: &Ray) -> Hit {
     Hit {
         t,
+        instance: 0,
         channel: n,
         color: medium.color(n, ray.at(t)),
     }
@@ -231,11 +237,17 @@ fn blend(medium: &VolumeMedium, w: Walk<'_>, mix: bool) -> Option<Hit> {
     let q = w.ray.at(found);
     let color = if mix {
         let max = sigma[densest];
-        (0..n).map(|k| medium.color(k, q) * sigma[k]).sum::<Vec3>() / max
+        // Channels without medium here take no part (and a non-finite stencil, whose
+        // colour is meaningless, has σ = 0).
+        let weighted = (0..n)
+            .filter(|&k| sigma[k] > 0.0)
+            .map(|k| medium.color(k, q) * sigma[k]);
+        weighted.sum::<Vec3>() / max
     } else {
         medium.color(densest, q)
     };
     Some(Hit {
+        instance: 0,
         t: found,
         channel: densest,
         color,

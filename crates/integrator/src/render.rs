@@ -1,13 +1,17 @@
 //! The renderer: scene preparation, progressive accumulation, parallel tiles.
 
 use crate::error::RenderError;
+use crate::march::{MarchParams, march, march_transmittance};
 use crate::medium::{MAX_CHANNELS, VolumeMedium};
-use crate::methods::{Hit, Walk, track};
+use crate::methods::Hit;
 use crate::settings::RenderSettings;
+use crate::shade::Shader;
 use crate::track::Counters;
+use crate::world::World;
 use glam::Vec3;
 use mdwt_accel::MacrocellGrid;
 use mdwt_core::camera::CameraRays;
+use mdwt_core::image::Layer;
 use mdwt_core::{Camera, Image, Ray, Rng, Scene, TransferFunction, colormap};
 use rayon::prelude::*;
 use std::collections::HashMap;
@@ -30,7 +34,7 @@ pub struct RenderStats {
     pub build_seconds: f64,
     /// Seconds spent tracing samples.
     pub render_seconds: f64,
-    /// Density evaluations (one channel's fetch and TF lookup each).
+    /// Density evaluations (one channel's fetch and TF lookup each), shadow rays included.
     pub density_samples: u64,
     /// Tentative collisions rejected as null.
     pub null_collisions: u64,
@@ -41,24 +45,53 @@ pub struct RenderStats {
 /// One camera sample's outcome.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SampleResult {
-    /// RGBA: shaded colour at the collision (or background) and 1 (or 0).
+    /// RGBA: shaded colour at the collision (or background) and 1 (or 0); for
+    /// marchers the composited colour over the background and the accumulated alpha.
     pub rgba: [f32; 4],
-    /// The first real collision, if any.
+    /// The first real collision, if any (Woodcock methods).
     pub hit: Option<Hit>,
+    /// Distance to the first collision (marchers: the step of largest weight).
+    pub depth: Option<f32>,
+    /// Density evaluations this sample took.
+    pub density_samples: u64,
+}
+
+/// Per-pixel sums behind the image and its extra layers.
+#[derive(Clone, Debug, Default)]
+struct Accum {
+    /// Sums of RGBA and of RGBA², in f64 so thousands of samples lose nothing.
+    rgba: Vec<[f64; 8]>,
+    /// Sum of depths and count of samples with a depth (when the depth layer is on).
+    depth: Vec<(f64, u32)>,
+    /// Per pixel, how many samples hit each channel (when the channel layer is on).
+    channel: Vec<u32>,
+    /// Density evaluations per pixel (when the samples layer is on).
+    samples: Vec<u64>,
+}
+
+/// One pixel's slice of [`Accum`], for the parallel bands.
+struct PixelAccum<'a> {
+    rgba: &'a mut [f64; 8],
+    depth: Option<&'a mut (f64, u32)>,
+    channel: Option<&'a mut [u32]>,
+    samples: Option<&'a mut u64>,
 }
 
 /// Renders one scene progressively. Create it once per scene and settings; call
 /// [`render`](Self::render) for a still or [`render_pass`](Self::render_pass) for
 /// progressive display, then read [`image`](Self::image).
 pub struct Renderer {
-    media: Vec<VolumeMedium>,
+    world: World,
+    shader: Shader,
     rays: CameraRays,
     camera: Camera,
     settings: RenderSettings,
     background: Vec3,
     unit_distance: f32,
-    /// Per pixel: sums of RGBA and of RGBA², in f64 so thousands of samples lose nothing.
-    accum: Vec<[f64; 8]>,
+    march: MarchParams,
+    /// Channel slots per pixel in the channel layer (the most channels of any instance).
+    channel_slots: usize,
+    accum: Accum,
     stats: RenderStats,
     pool: rayon::ThreadPool,
 }
@@ -90,6 +123,16 @@ impl Renderer {
             .camera
             .unwrap_or_else(|| Camera::frame(&scene.bounds(), aspect));
         camera.validate()?;
+        for (i, light) in scene.lights.iter().enumerate() {
+            light
+                .validate()
+                .map_err(|e| RenderError::Settings(format!("light {i}: {e}")))?;
+        }
+        if let Some(a) = scene.ambient.filter(|a| !(a.is_finite() && *a >= 0.0)) {
+            return Err(RenderError::Settings(format!(
+                "scene ambient {a} must be finite and non-negative"
+            )));
+        }
 
         let start = Instant::now();
         let mut shared: HashMap<(usize, u32), Arc<MacrocellGrid>> = HashMap::new();
@@ -129,6 +172,7 @@ impl Renderer {
                 )
             });
             accel_bytes += medium.majorants().bytes();
+            check_trackable(i, &medium)?;
             media.push(medium);
         }
         let stats = RenderStats {
@@ -137,18 +181,42 @@ impl Renderer {
             accel_bytes,
             ..Default::default()
         };
-        let pixels = settings.width as usize * settings.height as usize;
-        Ok(Self {
+        let nyquist = media
+            .iter()
+            .map(|m| 0.5 * m.min_world_spacing())
+            .fold(f32::INFINITY, f32::min);
+        let march = MarchParams {
+            blend: settings.method.blend(),
+            step: settings
+                .step
+                .unwrap_or(if nyquist.is_finite() { nyquist } else { 1.0 }),
+            termination: settings.early_termination,
+        };
+        let shader = Shader {
+            lights: scene.lights.clone(),
+            ambient: settings.ambient.or(scene.ambient).unwrap_or(0.1),
+            shadows: settings.shadows,
+            estimator: settings.shadow_estimator,
+            gradient: settings.gradient_shading,
+            blend: settings.method.blend(),
+        };
+        let channel_slots = media.iter().map(|m| m.num_channels()).max().unwrap_or(0);
+        let mut r = Self {
             rays: camera.rays(settings.width, settings.height),
             camera,
-            media,
+            world: World { media },
+            shader,
             background,
             unit_distance,
-            accum: vec![[0.0; 8]; pixels],
+            march,
+            channel_slots,
+            accum: Accum::default(),
             stats,
             pool,
             settings,
-        })
+        };
+        r.reset();
+        Ok(r)
     }
 
     /// The settings in force.
@@ -163,7 +231,12 @@ impl Renderer {
 
     /// The prepared volume instances.
     pub fn media(&self) -> &[VolumeMedium] {
-        &self.media
+        &self.world.media
+    }
+
+    /// The ray-marching step in world units (the setting, or the Nyquist default).
+    pub fn march_step(&self) -> f32 {
+        self.march.step
     }
 
     /// Statistics so far.
@@ -183,7 +256,7 @@ impl Renderer {
         instance: usize,
         tfs: &[TransferFunction],
     ) -> Result<(), RenderError> {
-        let medium = &mut self.media[instance];
+        let medium = &mut self.world.media[instance];
         let tfs = complete_tfs(instance, medium.num_channels(), tfs)?;
         let unit = self.unit_distance;
         self.pool
@@ -194,7 +267,26 @@ impl Renderer {
 
     /// Discards the accumulated samples and the counters that describe them.
     pub fn reset(&mut self) {
-        self.accum.iter_mut().for_each(|a| *a = [0.0; 8]);
+        let pixels = self.settings.width as usize * self.settings.height as usize;
+        let aovs = self.settings.aovs;
+        self.accum = Accum {
+            rgba: vec![[0.0; 8]; pixels],
+            depth: if aovs.depth {
+                vec![(0.0, 0); pixels]
+            } else {
+                Vec::new()
+            },
+            channel: if aovs.channel {
+                vec![0; pixels * self.channel_slots]
+            } else {
+                Vec::new()
+            },
+            samples: if aovs.samples {
+                vec![0; pixels]
+            } else {
+                Vec::new()
+            },
+        };
         self.stats.spp = 0;
         self.stats.render_seconds = 0.0;
         self.stats.density_samples = 0;
@@ -216,26 +308,40 @@ impl Renderer {
         let start = Instant::now();
         let (s0, s1) = (self.stats.spp, self.stats.spp + samples);
         let width = self.settings.width as usize;
+        let band = width * BAND_ROWS;
+        let slots = self.channel_slots;
         let mut accum = std::mem::take(&mut self.accum);
         let (density, nulls) = (AtomicU64::new(0), AtomicU64::new(0));
         let this = &*self;
         this.pool.install(|| {
-            accum
-                .par_chunks_mut(width * BAND_ROWS)
+            let n = accum.rgba.len().div_ceil(band);
+            let bands = accum
+                .rgba
+                .par_chunks_mut(band)
+                .zip(par_optional(&mut accum.depth, band, n))
+                .zip(
+                    par_optional(&mut accum.channel, band * slots, n).zip(par_optional(
+                        &mut accum.samples,
+                        band,
+                        n,
+                    )),
+                );
+            bands
                 .enumerate()
-                .for_each(|(band, rows)| {
+                .for_each(|(b, ((rgba, mut depth), (mut channel, mut dsamples)))| {
                     let mut counters = Counters::default();
-                    for (i, acc) in rows.iter_mut().enumerate() {
-                        let pixel = band * width * BAND_ROWS + i;
+                    for (i, rgba) in rgba.iter_mut().enumerate() {
+                        let pixel = b * band + i;
                         let (px, py) = ((pixel % width) as u32, (pixel / width) as u32);
-                        for s in s0..s1 {
-                            let rgba = this.sample(px, py, s, &mut counters).rgba;
-                            for c in 0..4 {
-                                let v = rgba[c] as f64;
-                                acc[c] += v;
-                                acc[4 + c] += v * v;
-                            }
-                        }
+                        let acc = PixelAccum {
+                            rgba,
+                            depth: depth.as_deref_mut().map(|d| &mut d[i]),
+                            channel: channel
+                                .as_deref_mut()
+                                .map(|c| &mut c[i * slots..(i + 1) * slots]),
+                            samples: dsamples.as_deref_mut().map(|s| &mut s[i]),
+                        };
+                        this.accumulate_pixel(px, py, s0..s1, acc, &mut counters);
                     }
                     density.fetch_add(counters.density_samples, Ordering::Relaxed);
                     nulls.fetch_add(counters.null_collisions, Ordering::Relaxed);
@@ -248,19 +354,93 @@ impl Renderer {
         self.stats.render_seconds += start.elapsed().as_secs_f64();
     }
 
-    /// The image so far: each pixel the mean of its samples.
+    fn accumulate_pixel(
+        &self,
+        px: u32,
+        py: u32,
+        range: std::ops::Range<u32>,
+        acc: PixelAccum<'_>,
+        counters: &mut Counters,
+    ) {
+        let PixelAccum {
+            rgba,
+            mut depth,
+            mut channel,
+            mut samples,
+        } = acc;
+        for s in range {
+            let r = self.sample(px, py, s, counters);
+            for c in 0..4 {
+                let v = r.rgba[c] as f64;
+                rgba[c] += v;
+                rgba[4 + c] += v * v;
+            }
+            if let (Some(d), Some(t)) = (depth.as_deref_mut(), r.depth) {
+                d.0 += t as f64;
+                d.1 += 1;
+            }
+            if let (Some(c), Some(h)) = (channel.as_deref_mut(), r.hit) {
+                c[h.channel] += 1;
+            }
+            if let Some(n) = samples.as_deref_mut() {
+                *n += r.density_samples;
+            }
+        }
+    }
+
+    /// The image so far: each pixel the mean of its samples, with the extra layers
+    /// the settings ask for (`depth`: mean distance to the first collision over the
+    /// samples that had one, ∞ where none did; `channel`: the channel most samples
+    /// collided with, −1 where none did; `samples`: density evaluations per sample).
     pub fn image(&self) -> Image {
         let mut im = Image::new(self.settings.width, self.settings.height);
-        let inv = 1.0 / self.stats.spp.max(1) as f64;
-        for (p, a) in im.pixels.iter_mut().zip(&self.accum) {
-            *p = std::array::from_fn(|c| (a[c] * inv) as f32);
+        let n = self.stats.spp.max(1) as f64;
+        for (p, a) in im.pixels.iter_mut().zip(&self.accum.rgba) {
+            *p = std::array::from_fn(|c| (a[c] / n) as f32);
+        }
+        let a = &self.accum;
+        if self.settings.aovs.depth {
+            let values = a.depth.iter().map(|&(s, k)| {
+                if k > 0 {
+                    (s / k as f64) as f32
+                } else {
+                    f32::INFINITY
+                }
+            });
+            im.layers.push(Layer {
+                name: "depth".into(),
+                values: values.collect(),
+            });
+        }
+        if self.settings.aovs.channel {
+            let values = a.channel.chunks(self.channel_slots.max(1)).map(|counts| {
+                let (best, &k) = counts
+                    .iter()
+                    .enumerate()
+                    .max_by_key(|&(i, &k)| (k, std::cmp::Reverse(i)))
+                    .unwrap_or((0, &0));
+                if k > 0 { best as f32 } else { -1.0 }
+            });
+            let mut values: Vec<f32> = values.collect();
+            values.resize(im.pixels.len(), -1.0);
+            im.layers.push(Layer {
+                name: "channel".into(),
+                values,
+            });
+        }
+        if self.settings.aovs.samples {
+            let values = a.samples.iter().map(|&k| (k as f64 / n) as f32);
+            im.layers.push(Layer {
+                name: "samples".into(),
+                values: values.collect(),
+            });
         }
         im
     }
 
     /// Per-pixel mean and standard error of the mean of each RGBA component.
     pub fn pixel_statistics(&self, x: u32, y: u32) -> ([f64; 4], [f64; 4]) {
-        let a = &self.accum[(y * self.settings.width + x) as usize];
+        let a = &self.accum.rgba[(y * self.settings.width + x) as usize];
         let n = self.stats.spp.max(1) as f64;
         let mean: [f64; 4] = std::array::from_fn(|c| a[c] / n);
         let se = std::array::from_fn(|c| {
@@ -278,6 +458,7 @@ impl Renderer {
 
     #[inline]
     fn sample(&self, px: u32, py: u32, s: u32, counters: &mut Counters) -> SampleResult {
+        let before = counters.density_samples;
         let pixel = py as u64 * self.settings.width as u64 + px as u64;
         let mut rng = Rng::for_sample(self.settings.seed, pixel, s as u64);
         let (jx, jy) = if self.settings.jitter {
@@ -286,39 +467,117 @@ impl Renderer {
             (0.5, 0.5)
         };
         let ray = self.rays.ray(px as f32 + jx, py as f32 + jy);
-        let hit = self.first_collision(&ray, &mut rng, counters);
-        let rgba = match hit {
-            Some(h) => [h.color.x, h.color.y, h.color.z, 1.0],
-            None => [self.background.x, self.background.y, self.background.z, 0.0],
+        let (rgba, hit, depth) = if self.settings.method.is_marcher() {
+            self.marched(&ray, &mut rng, counters)
+        } else {
+            self.tracked(&ray, &mut rng, counters)
         };
-        SampleResult { rgba, hit }
+        SampleResult {
+            rgba,
+            hit,
+            depth,
+            density_samples: counters.density_samples - before,
+        }
     }
 
-    /// The first real collision along a world ray over all instances: each instance
-    /// runs the method on its own interval, clipped to the best collision so far, so
-    /// the result is the nearest of the per-instance first collisions.
-    fn first_collision(&self, ray: &Ray, rng: &mut Rng, counters: &mut Counters) -> Option<Hit> {
-        let mut best: Option<Hit> = None;
-        let mut t_best = f32::INFINITY;
-        for medium in &self.media {
-            let g = medium.grid_ray(ray);
-            let Some((t0, t1)) = medium.interval(&g, 0.0, t_best) else {
-                continue;
-            };
-            let walk = Walk {
-                ray: &g,
-                t0,
-                t1,
-                rng: &mut *rng,
-                counters: &mut *counters,
-            };
-            if let Some(h) = track(self.settings.method, medium, walk) {
-                t_best = h.t;
-                best = Some(h);
+    /// A Woodcock sample: the colour `c_m · S` of the first real collision, or the
+    /// background.
+    fn tracked(
+        &self,
+        ray: &Ray,
+        rng: &mut Rng,
+        counters: &mut Counters,
+    ) -> ([f32; 4], Option<Hit>, Option<f32>) {
+        let hit =
+            self.world
+                .first_collision(self.settings.method, ray, f32::INFINITY, rng, counters);
+        match hit {
+            Some(h) => {
+                let c = h.color
+                    * self
+                        .shader
+                        .at_collision(&self.world, &h, ray, rng, counters);
+                ([c.x, c.y, c.z, 1.0], hit, Some(h.t))
             }
+            None => (
+                [self.background.x, self.background.y, self.background.z, 0.0],
+                None,
+                None,
+            ),
         }
-        best
     }
+
+    /// A marched sample; with lights, one marched shadow ray per light from the step
+    /// of largest weight shades the whole ray (SPEC section 4).
+    fn marched(
+        &self,
+        ray: &Ray,
+        rng: &mut Rng,
+        counters: &mut Counters,
+    ) -> ([f32; 4], Option<Hit>, Option<f32>) {
+        let m = march(&self.world.media, ray, &self.march, rng, counters);
+        let depth = m.t_peak.is_finite().then_some(m.t_peak);
+        let mut color = m.color;
+        if let (false, Some(t)) = (self.shader.is_unlit(), depth) {
+            let p = ray.at(t);
+            let jitter = rng.next_f32();
+            let mut s = Vec3::splat(self.shader.ambient);
+            for light in &self.shader.lights {
+                let ls = light.sample(p);
+                let v = if self.shader.shadows {
+                    let shadow = Ray::new(p, ls.to_light);
+                    march_transmittance(
+                        &self.world.media,
+                        &shadow,
+                        ls.distance,
+                        &self.march,
+                        jitter,
+                        counters,
+                    )
+                } else {
+                    1.0
+                };
+                s += ls.radiance * v;
+            }
+            color *= s;
+        }
+        let c = color + (1.0 - m.alpha) * self.background;
+        ([c.x, c.y, c.z, m.alpha], None, depth)
+    }
+}
+
+/// `chunks_mut` of an optional layer: its `bands` chunks when allocated, as many
+/// `None`s otherwise, so that bands zip every layer uniformly.
+fn par_optional<T: Send>(
+    v: &mut [T],
+    size: usize,
+    bands: usize,
+) -> impl IndexedParallelIterator<Item = Option<&mut [T]>> {
+    if v.is_empty() {
+        rayon::iter::Either::Right((0..bands).into_par_iter().map(|_| None))
+    } else {
+        rayon::iter::Either::Left(v.par_chunks_mut(size).map(Some))
+    }
+}
+
+/// Optical depth per voxel above which a medium is opaque at voxel resolution: tracking
+/// it would take this many tentative collisions per voxel for no visible difference.
+const MAX_DEPTH_PER_VOXEL: f32 = 1e4;
+
+/// Refuses media so dense that tracking could not finish (or, in f32, not progress).
+fn check_trackable(instance: usize, medium: &VolumeMedium) -> Result<(), RenderError> {
+    let cells = medium.cells().num_cells() as u32;
+    let densest = (0..cells)
+        .map(|c| medium.majorants().sum(c))
+        .fold(0.0f32, f32::max);
+    let per_voxel = densest * medium.min_world_spacing();
+    if per_voxel.is_nan() || per_voxel > MAX_DEPTH_PER_VOXEL {
+        return Err(RenderError::Settings(format!(
+            "instance {instance}: medium too dense to track (optical depth up to {per_voxel:.3e} per voxel, \
+             at most {MAX_DEPTH_PER_VOXEL:e}); raise the unit distance or lower opacity_scale"
+        )));
+    }
+    Ok(())
 }
 
 /// Checks the given TFs and fills channels without one with distinct colour maps.

@@ -75,7 +75,7 @@ fn one_channel_box_gives_c_times_one_minus_exp() {
         0.2 * a + 0.3 * (1.0 - a),
         a,
     ];
-    for m in Method::ALL {
+    for m in Method::TRACKERS {
         assert_close(m.name(), render(&s, m, 40_000, bg), expect);
     }
 }
@@ -117,4 +117,58 @@ fn two_channel_box_for_each_blend() {
         render(&s, Method::BlendMix, 40_000, Vec3::ZERO),
         [a * s1 / s2, 0.0, a, a],
     );
+}
+
+#[test]
+fn marchers_are_exact_on_a_box_whose_length_is_a_whole_number_of_steps() {
+    // L = 10 and Δ = 0.5: every jittered lattice puts exactly 20 samples in the box,
+    // and compositing 20 steps of α = 1 − e^{−σΔ} is exactly 1 − e^{−σL}.
+    let (alphas, colors) = ([0.1f32, 0.25], [[1.0f32, 0.0, 0.0], [0.0, 0.0, 1.0]]);
+    let (s, l) = scene(&alphas, &colors, Vec3::ONE);
+    let (s1, s2, l) = (0.1f64, 0.25f64, l as f64);
+    let dens = 1.0 - (-(s1 + s2) * l).exp();
+    let max = 1.0 - (-s2 * l).exp();
+    let cases = [
+        (
+            Method::RmDensity,
+            [dens * s1 / (s1 + s2), 0.0, dens * s2 / (s1 + s2), dens],
+        ),
+        (Method::RmMax, [0.0, 0.0, max, max]),
+        (Method::RmMix, [max * s1 / s2, 0.0, max, max]),
+    ];
+    for (m, expect) in cases {
+        let settings = RenderSettings {
+            width: 1,
+            height: 1,
+            spp: 16,
+            method: m,
+            jitter: false,
+            step: Some(0.5),
+            early_termination: 2.0,
+            macrocell_size: 3,
+            ..RenderSettings::default()
+        };
+        let mut r = Renderer::new(&s, settings).unwrap();
+        r.render();
+        let (mean, _) = r.pixel_statistics(0, 0);
+        for c in 0..4 {
+            assert!(
+                (mean[c] - expect[c]).abs() < 2e-5,
+                "{m} component {c}: {} vs {}",
+                mean[c],
+                expect[c]
+            );
+        }
+    }
+}
+
+#[test]
+fn marcher_default_step_is_half_the_smallest_spacing() {
+    let (s, _) = scene(&[0.1], &[[1.0, 1.0, 1.0]], Vec3::new(1.0, 0.6, 2.0));
+    let settings = RenderSettings {
+        method: Method::RmDensity,
+        ..RenderSettings::default()
+    };
+    let r = Renderer::new(&s, settings).unwrap();
+    assert!((r.march_step() - 0.3).abs() < 1e-6);
 }

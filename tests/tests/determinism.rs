@@ -1,0 +1,124 @@
+//! SPEC section 5: "the image is a function of the scene, the settings and `--seed`
+//! only: the same inputs give the same bytes whatever the thread count or tile order",
+//! and progressive passes add up to the same image as one pass.
+
+use glam::{Affine3A, UVec3, Vec3};
+use mdwt_core::{Camera, Image, Scene};
+use mdwt_integrator::{Method, RenderSettings, Renderer};
+use mdwt_tests::fixtures::{ramp_tf, random_volume, scene_with};
+
+/// Three channels over 3×3×2 macrocells: every method makes many random decisions
+/// per sample, across cells and channels.
+fn scene() -> Scene {
+    let vol = random_volume(UVec3::new(10, 9, 8), 3, 31);
+    let tfs = vec![
+        ramp_tf([0.9, 0.2, 0.1], [1.0, 0.9, 0.3], 0.5),
+        ramp_tf([0.1, 0.8, 0.3], [0.2, 0.3, 1.0], 0.4),
+        ramp_tf([0.5, 0.5, 0.9], [1.0, 1.0, 1.0], 0.3),
+    ];
+    let mut scene = scene_with(vol, tfs, Affine3A::IDENTITY);
+    scene.camera = Some(Camera::look_at(
+        Vec3::new(16.0, 14.0, 24.0),
+        Vec3::new(5.0, 4.5, 4.0),
+        Vec3::Y,
+        24.0,
+    ));
+    scene
+}
+
+/// A 9×7 image: rows do not divide into equal bands, so two threads split it unevenly.
+fn settings(method: Method, threads: usize, spp: u32) -> RenderSettings {
+    RenderSettings {
+        width: 9,
+        height: 7,
+        spp,
+        method,
+        seed: 0xdec0de,
+        macrocell_size: 4,
+        background: Some(Vec3::new(0.1, 0.2, 0.3)),
+        threads: Some(threads),
+        jitter: true,
+        ..RenderSettings::default()
+    }
+}
+
+fn renderer(method: Method, threads: usize, spp: u32) -> Renderer {
+    Renderer::new(&scene(), settings(method, threads, spp))
+        .unwrap_or_else(|e| panic!("{method}: renderer: {e}"))
+}
+
+/// Panics at the first pixel whose bits differ, naming it and both values.
+fn assert_same_bits(what: &str, a: &Image, b: &Image) {
+    assert_eq!((a.width, a.height), (b.width, b.height), "{what}: sizes");
+    for (i, (pa, pb)) in a.pixels.iter().zip(&b.pixels).enumerate() {
+        let same = pa.iter().zip(pb).all(|(x, y)| x.to_bits() == y.to_bits());
+        assert!(
+            same,
+            "{what}: pixel ({}, {}) differs: {pa:?} vs {pb:?}",
+            i as u32 % a.width,
+            i as u32 / a.width
+        );
+    }
+}
+
+/// Test 5a: one thread and two threads give the same bits, for every method.
+#[test]
+fn thread_count_does_not_change_the_image() {
+    for m in Method::ALL {
+        let mut one = renderer(m, 1, 64);
+        let mut two = renderer(m, 2, 64);
+        one.render();
+        two.render();
+        assert_eq!(two.stats().threads, 2, "{m}: two threads requested");
+        let (a, b) = (one.image(), two.image());
+        assert!(
+            a.pixels.iter().flatten().any(|&v| v != 0.0),
+            "{m}: the image should not be empty"
+        );
+        assert_same_bits(&format!("{m}: 1 vs 2 threads"), &a, &b);
+        for y in 0..7 {
+            for x in 0..9 {
+                assert_eq!(
+                    one.pixel_statistics(x, y),
+                    two.pixel_statistics(x, y),
+                    "{m}: pixel ({x}, {y}) statistics, 1 vs 2 threads"
+                );
+            }
+        }
+    }
+}
+
+/// Test 5b: passes of 3 and 5 samples give the same bits as one pass of 8 (and as
+/// `render()` with 8 samples per pixel), for every method; a different seed does not.
+#[test]
+fn passes_add_up_to_one_pass() {
+    for m in Method::ALL {
+        let mut split = renderer(m, 2, 8);
+        split.render_pass(3);
+        assert_eq!(split.samples_done(), 3, "{m}");
+        split.render_pass(5);
+        assert_eq!(split.samples_done(), 8, "{m}");
+        let mut whole = renderer(m, 2, 8);
+        whole.render_pass(8);
+        let mut still = renderer(m, 1, 8);
+        still.render();
+        let (a, b, c) = (split.image(), whole.image(), still.image());
+        assert_same_bits(&format!("{m}: passes 3 + 5 vs 8"), &a, &b);
+        assert_same_bits(&format!("{m}: render_pass(8) vs render()"), &b, &c);
+
+        let mut other = Renderer::new(
+            &scene(),
+            RenderSettings {
+                seed: 1,
+                ..settings(m, 2, 8)
+            },
+        )
+        .expect("renderer");
+        other.render();
+        assert_ne!(
+            other.image().pixels,
+            b.pixels,
+            "{m}: a different seed should give a different image"
+        );
+    }
+}
