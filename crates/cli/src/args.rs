@@ -22,6 +22,8 @@ pub enum Command {
     Render(RenderArgs),
     /// Print volumes, channels, value ranges, grids and their memory.
     Info(InfoArgs),
+    /// Run the experiments of BENCHMARKS.md.
+    Bench(BenchArgs),
 }
 
 /// The inputs that describe one volume on the command line.
@@ -46,18 +48,9 @@ pub struct VolumeArgs {
     pub macrocell: u32,
 }
 
-#[derive(Args, Debug)]
-pub struct RenderArgs {
-    #[command(flatten)]
-    pub volume: VolumeArgs,
-    /// Output image (.png or .exr).
-    #[arg(
-        short = 'o',
-        long = "output",
-        value_name = "FILE",
-        default_value = "out.png"
-    )]
-    pub output: PathBuf,
+/// What to render and how to look at it: shared by `render` and `bench`.
+#[derive(Args, Debug, Clone)]
+pub struct ViewArgs {
     /// Transfer function per --raw channel, in order: a JSON file or a colour map name.
     #[arg(long = "tf", value_name = "FILE")]
     pub tf: Vec<String>,
@@ -70,9 +63,6 @@ pub struct RenderArgs {
     /// Samples per pixel.
     #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..))]
     pub spp: u32,
-    /// Tracking method: ndda, 1dda, 1dda-clocks, cumulative, blend-max, blend-mix.
-    #[arg(long, default_value = "1dda")]
-    pub method: String,
     /// Camera: eye, target, up and vertical field of view in degrees.
     #[arg(long, value_name = "EX,EY,EZ,TX,TY,TZ,UX,UY,UZ,FOVY_DEG", value_parser = parse_camera, allow_hyphen_values = true)]
     pub camera: Option<[f32; 10]>,
@@ -86,12 +76,57 @@ pub struct RenderArgs {
         allow_negative_numbers = true
     )]
     pub unit_distance: Option<f32>,
+    /// Ray-marching step in world units (default: half the smallest voxel spacing).
+    #[arg(long, value_name = "D", allow_negative_numbers = true)]
+    pub step: Option<f32>,
+    /// A directional light: the direction it travels, and its intensity (default 1).
+    /// Repeatable; replaces the scene's lights.
+    #[arg(long = "light", value_name = "DX,DY,DZ[,E]", value_parser = parse_light, allow_hyphen_values = true)]
+    pub lights: Vec<[f32; 4]>,
+    /// Ambient term of the shading with lights (default 0.1).
+    #[arg(long, value_name = "A", allow_negative_numbers = true)]
+    pub ambient: Option<f32>,
+    /// Trace shadow rays (the default whenever there are lights).
+    #[arg(long, overrides_with = "no_shadows")]
+    pub shadows: bool,
+    /// Light without shadow rays (`V = 1`).
+    #[arg(long = "no-shadows", overrides_with = "shadows")]
+    pub no_shadows: bool,
+    /// Transmittance estimator of shadow rays: delta or ratio.
+    #[arg(long = "shadow-estimator", value_name = "E")]
+    pub shadow_estimator: Option<String>,
+    /// Blinn–Phong shading on the normal −∇α of the collided channel.
+    #[arg(long = "gradient-shading")]
+    pub gradient_shading: bool,
     /// Random seed: same seed, same image.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Render threads (default: all cores).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024))]
     pub threads: Option<u32>,
+}
+
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    #[command(flatten)]
+    pub volume: VolumeArgs,
+    #[command(flatten)]
+    pub view: ViewArgs,
+    /// Output image (.png or .exr).
+    #[arg(
+        short = 'o',
+        long = "output",
+        value_name = "FILE",
+        default_value = "out.png"
+    )]
+    pub output: PathBuf,
+    /// Method: ndda, 1dda, 1dda-clocks, cumulative, blend-max, blend-mix, rm-density, rm-max, rm-mix.
+    #[arg(long, default_value = "1dda")]
+    pub method: String,
+    /// Extra layer: depth, channel or samples (repeatable). EXR output holds them as
+    /// layers; PNG output gets one false-colour PNG per layer beside it.
+    #[arg(long = "aov", value_name = "NAME")]
+    pub aov: Vec<String>,
     /// Stop after this many seconds (at least one sample per pixel is taken).
     #[arg(
         long = "time-limit",
@@ -108,6 +143,29 @@ pub struct RenderArgs {
     /// No progress bar, no summary line.
     #[arg(long, short)]
     pub quiet: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// The experiment: methods (speed of every method), quality (error versus time,
+    /// the paper's Figures 4–6 and Table 2), shadows (delta versus ratio tracking).
+    pub experiment: String,
+    #[command(flatten)]
+    pub volume: VolumeArgs,
+    #[command(flatten)]
+    pub view: ViewArgs,
+    /// Methods to time (comma-separated; default: all).
+    #[arg(long, value_name = "M,M,...")]
+    pub methods: Option<String>,
+    /// Timed repetitions per configuration; the fastest is reported.
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=100))]
+    pub repeat: u32,
+    /// Directory for CSV files, plots and images.
+    #[arg(long = "out", value_name = "DIR", default_value = "bench-out")]
+    pub out: PathBuf,
+    /// The brain example directory (quality and shadows experiments).
+    #[arg(long, value_name = "DIR", default_value = "examples/brain")]
+    pub brain: PathBuf,
 }
 
 #[derive(Args, Debug)]
@@ -169,6 +227,18 @@ fn parse_floats<const N: usize>(s: &str) -> Result<[f32; N], String> {
 
 fn parse_vec3(s: &str) -> Result<[f32; 3], String> {
     parse_floats::<3>(s)
+}
+
+fn parse_light(s: &str) -> Result<[f32; 4], String> {
+    let n = s.split(',').count();
+    match n {
+        3 => {
+            let [x, y, z] = parse_floats::<3>(s)?;
+            Ok([x, y, z, 1.0])
+        }
+        4 => parse_floats::<4>(s),
+        _ => Err(format!("expected DX,DY,DZ or DX,DY,DZ,E, got {n} numbers")),
+    }
 }
 
 fn parse_camera(s: &str) -> Result<[f32; 10], String> {

@@ -4,10 +4,12 @@
 //! holds no rendering logic of its own.
 
 mod args;
+mod bench_cmd;
 mod info_cmd;
 mod input;
 mod progress;
 mod render_cmd;
+mod setup;
 
 use std::ffi::OsString;
 use std::process::ExitCode;
@@ -35,6 +37,7 @@ where
     let result = match cli.command {
         args::Command::Render(a) => render_cmd::run(a),
         args::Command::Info(a) => info_cmd::run(a),
+        args::Command::Bench(a) => bench_cmd::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -2,22 +2,15 @@
 
 use crate::CliError;
 use crate::args::RenderArgs;
-use crate::input;
 use crate::progress::Progress;
-use glam::Vec3;
-use mdwt_core::Camera;
-use mdwt_integrator::{Method, RenderSettings, Renderer};
+use crate::setup;
+use mdwt_core::image::Layer;
+use mdwt_integrator::{Aovs, Renderer};
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 pub fn run(a: RenderArgs) -> Result<(), CliError> {
-    let method = Method::parse(&a.method).ok_or_else(|| {
-        let names: Vec<_> = Method::ALL.iter().map(|m| m.name()).collect();
-        CliError(format!(
-            "--method: unknown method `{}` (accepted: {})",
-            a.method,
-            names.join(", ")
-        ))
-    })?;
+    let method = setup::method(&a.method)?;
     check_output(&a.output)?;
     if let Some(t) = a.time_limit {
         if !(t.is_finite() && t > 0.0) {
@@ -26,44 +19,14 @@ pub fn run(a: RenderArgs) -> Result<(), CliError> {
             )));
         }
     }
-    if let Some(d) = a.unit_distance {
-        if !(d.is_finite() && d > 0.0) {
-            return Err(CliError(format!(
-                "--unit-distance: {d} must be a positive number of world units"
-            )));
-        }
-    }
-    let mut input = input::load(&a.volume, &a.tf)?;
+    let mut settings = setup::settings(&a.volume, &a.view, method)?;
+    settings.aovs = aovs(&a.aov)?;
+    let input = setup::scene(&a.volume, &a.view)?;
     if !a.quiet {
         for w in &input.warnings {
             eprintln!("warning: {w}");
         }
     }
-    if let Some(c) = a.camera {
-        let camera = Camera::look_at(
-            Vec3::new(c[0], c[1], c[2]),
-            Vec3::new(c[3], c[4], c[5]),
-            Vec3::new(c[6], c[7], c[8]),
-            c[9],
-        );
-        // Checked here so that the message names the flag, not the scene.
-        camera
-            .validate()
-            .map_err(|e| CliError(format!("--camera: {e}")))?;
-        input.scene.camera = Some(camera);
-    }
-    let settings = RenderSettings {
-        width: a.width,
-        height: a.height,
-        spp: a.spp,
-        method,
-        seed: a.seed,
-        macrocell_size: a.volume.macrocell,
-        background: a.background.map(Vec3::from_array),
-        unit_distance: a.unit_distance,
-        threads: a.threads.map(|t| t as usize),
-        ..RenderSettings::default()
-    };
     let mut renderer = Renderer::new(&input.scene, settings)
         .map_err(|e| CliError(format!("{}: {e}", input.label)))?;
 
@@ -72,8 +35,9 @@ pub fn run(a: RenderArgs) -> Result<(), CliError> {
     let limit = a
         .time_limit
         .and_then(|t| Duration::try_from_secs_f64(t).ok());
-    let mut progress = Progress::new(a.spp, a.quiet);
-    while renderer.samples_done() < a.spp {
+    let spp = a.view.spp;
+    let mut progress = Progress::new(spp, a.quiet);
+    while renderer.samples_done() < spp {
         renderer.render_pass(1);
         progress.update(renderer.samples_done(), start.elapsed());
         if limit.is_some_and(|l| start.elapsed() >= l) {
@@ -82,17 +46,31 @@ pub fn run(a: RenderArgs) -> Result<(), CliError> {
     }
     progress.finish();
 
-    let image = renderer.image();
+    let mut image = renderer.image();
+    if is_png(&a.output) {
+        // PNG has no layers: each goes beside the image as a false-colour picture.
+        for layer in std::mem::take(&mut image.layers) {
+            let path = layer_path(&a.output, &layer.name);
+            mdwt_io::write_png(
+                &path,
+                &false_colour(&layer, image.width, image.height),
+                false,
+            )?;
+            if !a.quiet {
+                eprintln!("wrote {} ({})", path.display(), layer_legend(&layer));
+            }
+        }
+    }
     mdwt_io::write_image(&a.output, &image, !a.no_alpha)?;
     let stats = renderer.stats();
     if let Some(path) = &a.stats {
         let json = serde_json::json!({
             "method": method.name(),
-            "width": a.width,
-            "height": a.height,
+            "width": a.view.width,
+            "height": a.view.height,
             "spp": stats.spp,
             "threads": stats.threads,
-            "seed": a.seed,
+            "seed": a.view.seed,
             "macrocell": a.volume.macrocell,
             "load_seconds": input.load_seconds,
             "build_seconds": stats.build_seconds,
@@ -110,8 +88,8 @@ pub fn run(a: RenderArgs) -> Result<(), CliError> {
         eprintln!(
             "wrote {} ({}x{}, {} spp, {}, {:.2} s render, {:.2} s build)",
             a.output.display(),
-            a.width,
-            a.height,
+            a.view.width,
+            a.view.height,
             stats.spp,
             method,
             stats.render_seconds,
@@ -121,8 +99,52 @@ pub fn run(a: RenderArgs) -> Result<(), CliError> {
     Ok(())
 }
 
+fn aovs(names: &[String]) -> Result<Aovs, CliError> {
+    let mut a = Aovs::default();
+    for n in names {
+        match n.as_str() {
+            "depth" => a.depth = true,
+            "channel" => a.channel = true,
+            "samples" => a.samples = true,
+            other => {
+                return Err(CliError(format!(
+                    "--aov: unknown layer `{other}` (accepted: depth, channel, samples)"
+                )));
+            }
+        }
+    }
+    Ok(a)
+}
+
+fn is_png(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("png"))
+}
+
+/// `out.png` → `out.samples.png`.
+fn layer_path(output: &Path, layer: &str) -> PathBuf {
+    let stem = output.file_stem().and_then(|s| s.to_str()).unwrap_or("out");
+    output.with_file_name(format!("{stem}.{layer}.png"))
+}
+
+fn layer_legend(layer: &Layer) -> String {
+    let (lo, hi) = mdwt_core::image::finite_range(&layer.values);
+    format!("{}: {lo:.3} (dark) to {hi:.3} (bright)", layer.name)
+}
+
+/// A layer as a viewable picture: the viridis map over its finite range; channel ids
+/// get distinct colours.
+fn false_colour(layer: &Layer, width: u32, height: u32) -> mdwt_core::Image {
+    if layer.name == "channel" {
+        mdwt_core::image::categorical(&layer.values, width, height)
+    } else {
+        mdwt_core::image::heatmap(&layer.values, width, height)
+    }
+}
+
 /// Rejects an output path we cannot write before spending time on the render.
-fn check_output(path: &std::path::Path) -> Result<(), CliError> {
+fn check_output(path: &Path) -> Result<(), CliError> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())

@@ -59,6 +59,101 @@ pub fn quantise(v: f32) -> u8 {
     }
 }
 
+/// The smallest and largest finite values (0, 0 when there is none).
+pub fn finite_range(values: &[f32]) -> (f32, f32) {
+    let (lo, hi) = values
+        .iter()
+        .filter(|v| v.is_finite())
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    if lo <= hi { (lo, hi) } else { (0.0, 0.0) }
+}
+
+/// A scalar layer as a false-colour image: viridis over its finite range, black where
+/// a value is not finite (e.g. depth where nothing was hit).
+pub fn heatmap(values: &[f32], width: u32, height: u32) -> Image {
+    let (lo, hi) = finite_range(values);
+    let scale = if hi > lo { 1.0 / (hi - lo) } else { 0.0 };
+    let tf = crate::colormap::transfer_function("viridis").expect("built-in map");
+    let mut im = Image::new(width, height);
+    for (p, &v) in im.pixels.iter_mut().zip(values) {
+        *p = if v.is_finite() {
+            let c = tf.color_at(((v - lo) * scale) as f64);
+            [c[0] as f32, c[1] as f32, c[2] as f32, 1.0]
+        } else {
+            [0.0, 0.0, 0.0, 1.0]
+        };
+    }
+    im
+}
+
+/// A layer of small non-negative integers (channel ids) in distinct colours, black for
+/// negative values (no collision).
+pub fn categorical(values: &[f32], width: u32, height: u32) -> Image {
+    const PALETTE: [[f32; 3]; 8] = [
+        [0.90, 0.30, 0.10],
+        [0.20, 0.50, 0.95],
+        [0.25, 0.80, 0.30],
+        [0.95, 0.80, 0.15],
+        [0.70, 0.35, 0.85],
+        [0.15, 0.80, 0.80],
+        [0.95, 0.50, 0.70],
+        [0.60, 0.60, 0.60],
+    ];
+    let mut im = Image::new(width, height);
+    for (p, &v) in im.pixels.iter_mut().zip(values) {
+        *p = if v >= 0.0 {
+            let c = PALETTE[v as usize % PALETTE.len()];
+            [c[0], c[1], c[2], 1.0]
+        } else {
+            [0.0, 0.0, 0.0, 1.0]
+        };
+    }
+    im
+}
+
+/// Tiles equally sized images into a grid of `columns`, each reduced by `shrink`
+/// (box filter), with a one-pixel grey gutter.
+pub fn contact_sheet(images: &[&Image], columns: usize, shrink: u32) -> Image {
+    let Some(first) = images.first() else {
+        return Image::new(1, 1);
+    };
+    let k = shrink.max(1);
+    let (w, h) = (first.width / k, first.height / k);
+    let cols = columns.max(1).min(images.len());
+    let rows = images.len().div_ceil(cols);
+    let (sw, sh) = (cols as u32 * (w + 1) + 1, rows as u32 * (h + 1) + 1);
+    let mut sheet = Image::new(sw, sh);
+    sheet
+        .pixels
+        .iter_mut()
+        .for_each(|p| *p = [0.5, 0.5, 0.5, 1.0]);
+    for (n, im) in images.iter().enumerate() {
+        let (ox, oy) = (
+            (n % cols) as u32 * (w + 1) + 1,
+            (n / cols) as u32 * (h + 1) + 1,
+        );
+        for y in 0..h {
+            for x in 0..w {
+                let mut acc = [0.0f32; 4];
+                for dy in 0..k {
+                    for dx in 0..k {
+                        let p = im.pixel(
+                            (x * k + dx).min(im.width - 1),
+                            (y * k + dy).min(im.height - 1),
+                        );
+                        acc.iter_mut().zip(p).for_each(|(a, v)| *a += v);
+                    }
+                }
+                let inv = 1.0 / (k * k) as f32;
+                sheet.pixels[((oy + y) * sw + ox + x) as usize] = acc.map(|a| a * inv);
+            }
+        }
+    }
+    sheet
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
