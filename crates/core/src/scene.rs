@@ -3,6 +3,7 @@
 use crate::camera::Camera;
 use crate::light::Light;
 use crate::math::Aabb;
+use crate::mesh::Mesh;
 use crate::tf::TransferFunction;
 use crate::volume::Volume;
 use glam::{Affine3A, Vec3};
@@ -58,6 +59,8 @@ pub struct Scene {
     pub background: Option<Vec3>,
     /// World units per unit of TF opacity, if the scene sets it (default 1).
     pub unit_distance: Option<f32>,
+    /// Opaque triangle surfaces, in world space.
+    pub meshes: Vec<Mesh>,
     /// Lights; none means unshaded emission (`S = 1`).
     pub lights: Vec<Light>,
     /// Ambient term of the shading, if the scene sets it (default 0.1).
