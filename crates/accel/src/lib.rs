@@ -9,11 +9,17 @@
 //!   [`Segment`]s `(cell, t0, t1)` in ray order. Every tracker is built on it, in the
 //!   spirit of pbrt-v4's majorant iterator: the DDA hands out majorant segments, the
 //!   tracking loops decide what to do inside each.
+//! - [`TriangleBvh`] and [`InstanceBvh`]: bounding volume hierarchies (built in
+//!   parallel on the `obvhs` crate, which stays private to this crate) over all mesh
+//!   triangles, for nearest [`SurfaceHit`]s and shadow-ray occlusion, and over the
+//!   world boxes of volume instances, for the sorted list of instances a ray overlaps.
 
+pub mod bvh;
 pub mod dda;
 pub mod macrocell;
 pub mod majorant;
 
+pub use bvh::{INSTANCE_LINEAR_SCAN_MAX, InstanceBvh, SurfaceHit, TriangleBvh};
 pub use dda::{Dda, Segment};
 pub use macrocell::MacrocellGrid;
 pub use majorant::MajorantGrid;

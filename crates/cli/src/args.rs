@@ -29,7 +29,8 @@ pub enum Command {
 /// The inputs that describe one volume on the command line.
 #[derive(Args, Debug, Clone)]
 pub struct VolumeArgs {
-    /// A volume directory holding `volume.json` (see README), or a manifest file.
+    /// A glTF scene (.gltf, .glb), a volume directory holding `volume.json`, or such a
+    /// manifest file.
     pub scene: Option<PathBuf>,
     /// A raw channel file (repeat for more channels of the same volume).
     #[arg(long = "raw", value_name = "FILE")]

@@ -72,7 +72,7 @@ fn methods(a: &BenchArgs) -> Result<(), CliError> {
             t.method, t.spp, t.seconds, t.density_per_sample, t.null_per_sample, t.accel_bytes
         );
     }
-    print!("{table}");
+    crate::print_stdout(&table);
     write(&a.out.join("methods.csv"), &csv)
 }
 
@@ -112,7 +112,7 @@ fn shadows(a: &BenchArgs) -> Result<(), CliError> {
             );
         }
     }
-    print!("{table}");
+    crate::print_stdout(&table);
     write(&a.out.join("shadows.csv"), &csv)
 }
 
@@ -276,7 +276,7 @@ fn quality(a: &BenchArgs) -> Result<(), CliError> {
         }
     }
     write(&a.out.join("quality.csv"), &csv)?;
-    print!("{summary}\n{table2}");
+    crate::print_stdout(&format!("{summary}\n{table2}"));
     write(
         &a.out.join("quality-summary.txt"),
         &format!("{summary}\n{table2}"),

@@ -2,18 +2,42 @@
 //! Table 1 for this volume).
 
 use crate::CliError;
+use std::fmt::Write as _;
+
+/// `writeln!` into the report string (writing to a `String` cannot fail).
+macro_rules! outln {
+    ($o:ident, $($arg:tt)*) => {
+        let _ = writeln!($o, $($arg)*);
+    };
+}
 use crate::args::InfoArgs;
 use crate::input;
 use mdwt_integrator::VolumeMedium;
 
 pub fn run(a: InfoArgs) -> Result<(), CliError> {
+    let mut o = String::new();
     let input = input::load(&a.volume, &a.tf)?;
-    println!("source: {}", input.label);
+    outln!(o, "source: {}", input.label);
+    let sc = &input.scene;
+    let triangles: usize = sc.meshes.iter().map(|m| m.triangles.len()).sum();
+    outln!(
+        o,
+        "scene: {} volume instance(s), {} mesh(es) with {triangles} triangles, {} light(s), {}",
+        sc.instances.len(),
+        sc.meshes.len(),
+        sc.lights.len(),
+        if sc.camera.is_some() {
+            "a camera"
+        } else {
+            "no camera (renders frame the bounds)"
+        }
+    );
     for (i, inst) in input.scene.instances.iter().enumerate() {
         let v = &inst.volume;
         let d = v.dims();
         let s = v.spacing();
-        println!(
+        outln!(
+            o,
             "instance {i}: {} x {} x {} voxels, spacing {} x {} x {}, {} channel(s)",
             d.x,
             d.y,
@@ -23,15 +47,22 @@ pub fn run(a: InfoArgs) -> Result<(), CliError> {
             s.z,
             v.num_channels()
         );
-        println!(
+        outln!(
+            o,
             "  {:<3} {:<16} {:<8} {:>14} {:>14} {:>11}",
-            "#", "name", "type", "min", "max", "non-finite"
+            "#",
+            "name",
+            "type",
+            "min",
+            "max",
+            "non-finite"
         );
         for (n, c) in v.channels().iter().enumerate() {
             let (lo, hi) = c.range().map_or(("-".into(), "-".into()), |r| {
                 (fmt_num(r.min), fmt_num(r.max))
             });
-            println!(
+            outln!(
+                o,
                 "  {:<3} {:<16} {:<8} {:>14} {:>14} {:>11}",
                 n,
                 c.name(),
@@ -56,7 +87,8 @@ pub fn run(a: InfoArgs) -> Result<(), CliError> {
         let empty = (0..count as u32)
             .filter(|&c| medium.majorants().sum(c) == 0.0)
             .count();
-        println!(
+        outln!(
+            o,
             "  macrocells: {size} voxels per edge, grid {} x {} x {} = {count} cells, {empty} empty under the TFs ({:.1}%)",
             cd.x,
             cd.y,
@@ -68,28 +100,35 @@ pub fn run(a: InfoArgs) -> Result<(), CliError> {
         let ranges = cells.bytes();
         let multi = medium.majorants().per_channel_bytes();
         let single = medium.majorants().single_bytes();
-        println!("  memory (MiB)                         base  macrocells   majorants       total");
-        let row = |label: String, maj: usize| {
-            println!(
+        outln!(
+            o,
+            "  memory (MiB)                         base  macrocells   majorants       total"
+        );
+        for (label, maj) in [
+            (
+                format!("multiple ({n} x {} x {} x {})", cd.x, cd.y, cd.z),
+                multi,
+            ),
+            (
+                format!("cumulative (1 x {} x {} x {})", cd.x, cd.y, cd.z),
+                single,
+            ),
+        ] {
+            outln!(
+                o,
                 "  {label:<30} {:>10} {:>11} {:>11} {:>11}",
                 mib(base),
                 mib(ranges),
                 mib(maj),
                 mib(base + ranges + maj)
-            )
-        };
-        row(
-            format!("multiple ({n} x {} x {} x {})", cd.x, cd.y, cd.z),
-            multi,
-        );
-        row(
-            format!("cumulative (1 x {} x {} x {})", cd.x, cd.y, cd.z),
-            single,
-        );
-        println!(
+            );
+        }
+        outln!(
+            o,
             "  bytes: base {base}, macrocells {ranges} ({n} min/max pairs per cell), majorants {multi} (multiple) / {single} (cumulative)"
         );
     }
+    crate::print_stdout(&o);
     Ok(())
 }
 

@@ -18,8 +18,8 @@ pub struct Input {
     pub warnings: Vec<String>,
 }
 
-/// Loads the scene named by `args` and `tfs`: a volume directory or manifest, raw
-/// files, or the demo scene when neither is given.
+/// Loads the scene named by `args` and `tfs`: a glTF scene (`.gltf`, `.glb`), a volume
+/// directory or manifest, raw files, or the demo scene when none is given.
 pub fn load(args: &VolumeArgs, tfs: &[String]) -> Result<Input, CliError> {
     let start = Instant::now();
     let mut warnings = Vec::new();
@@ -28,6 +28,21 @@ pub fn load(args: &VolumeArgs, tfs: &[String]) -> Result<Input, CliError> {
             return Err(CliError(
                 "give either a scene or --raw files, not both".into(),
             ));
+        }
+        (Some(path), true) if is_gltf(path) => {
+            if args.dims.is_some()
+                || args.scalar_type.is_some()
+                || args.spacing.is_some()
+                || !tfs.is_empty()
+            {
+                return Err(CliError(format!(
+                    "{}: --dims, --type, --spacing and --tf apply to --raw files; the scene sets them",
+                    path.display()
+                )));
+            }
+            let loaded = mdwt_io::load_gltf_scene(path)?;
+            warnings.extend(loaded.warnings);
+            (loaded.scene, path.display().to_string())
         }
         (Some(path), true) => {
             let loaded = mdwt_io::manifest::load_volume_path(path)?;
@@ -136,6 +151,12 @@ pub fn load(args: &VolumeArgs, tfs: &[String]) -> Result<Input, CliError> {
         load_seconds: start.elapsed().as_secs_f64(),
         warnings,
     })
+}
+
+/// Whether `path` names a glTF scene (by extension).
+fn is_gltf(path: &std::path::Path) -> bool {
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+    ext.eq_ignore_ascii_case("gltf") || ext.eq_ignore_ascii_case("glb")
 }
 
 /// Channels without a TF get the default colour map of their index.

@@ -24,6 +24,15 @@ impl<E: std::fmt::Display> From<E> for CliError {
     }
 }
 
+/// Writes a report to stdout. A closed pipe (`mdwt info ... | head`) is the reader's
+/// choice, not an error, so write failures end the output quietly instead of panicking
+/// as `print!` would.
+pub(crate) fn print_stdout(text: &str) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    let _ = out.write_all(text.as_bytes()).and_then(|()| out.flush());
+}
+
 /// Runs the command line `args` (program name first) and returns the exit status.
 pub fn run<I, T>(args: I) -> ExitCode
 where

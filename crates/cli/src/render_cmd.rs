@@ -74,6 +74,7 @@ pub fn run(a: RenderArgs) -> Result<(), CliError> {
             "macrocell": a.volume.macrocell,
             "load_seconds": input.load_seconds,
             "build_seconds": stats.build_seconds,
+            "bvh_seconds": stats.bvh_seconds,
             "render_seconds": stats.render_seconds,
             "seconds_per_spp": stats.render_seconds / stats.spp.max(1) as f64,
             "density_samples": stats.density_samples,

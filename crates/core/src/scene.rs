@@ -76,10 +76,15 @@ impl Scene {
         }
     }
 
-    /// World bounds of all instances.
+    /// World bounds of all instances and meshes (empty for an empty scene).
     pub fn bounds(&self) -> Aabb {
-        self.instances
+        let volumes = self
+            .instances
             .iter()
-            .fold(Aabb::EMPTY, |b, i| b.union(&i.world_bounds()))
+            .fold(Aabb::EMPTY, |b, i| b.union(&i.world_bounds()));
+        self.meshes
+            .iter()
+            .flat_map(|m| &m.positions)
+            .fold(volumes, |b, &p| b.grow(p))
     }
 }

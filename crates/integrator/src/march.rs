@@ -122,6 +122,7 @@ fn cell_majorant(medium: &VolumeMedium, cell: u32, blend: Blend) -> f32 {
 pub fn march(
     media: &[VolumeMedium],
     ray: &Ray,
+    t_max: f32,
     p: &MarchParams,
     rng: &mut Rng,
     counters: &mut Counters,
@@ -129,14 +130,14 @@ pub fn march(
     let jitter = rng.next_f32();
     let mut out = Marched::new();
     if let [medium] = media {
-        march_one(medium, ray, p, jitter, &mut out, counters);
+        march_one(medium, ray, t_max, p, jitter, &mut out, counters);
         return out;
     }
     // Several instances: step over the union of their intervals and sum every
     // instance holding the point; an empty macrocell costs a lookup, not a fetch.
     let (mut t_begin, mut t_end) = (f32::INFINITY, f32::NEG_INFINITY);
     for m in media {
-        if let Some((a, b)) = m.interval(&m.grid_ray(ray), 0.0, f32::INFINITY) {
+        if let Some((a, b)) = m.interval(&m.grid_ray(ray), 0.0, t_max) {
             t_begin = t_begin.min(a);
             t_end = t_end.max(b);
         }
@@ -166,13 +167,14 @@ pub fn march(
 fn march_one(
     medium: &VolumeMedium,
     ray: &Ray,
+    t_max: f32,
     p: &MarchParams,
     jitter: f32,
     out: &mut Marched,
     counters: &mut Counters,
 ) {
     let g = medium.grid_ray(ray);
-    let Some((t_begin, t_end)) = medium.interval(&g, 0.0, f32::INFINITY) else {
+    let Some((t_begin, t_end)) = medium.interval(&g, 0.0, t_max) else {
         return;
     };
     let mut k_next = 0.0f32;

@@ -20,6 +20,7 @@ pub struct VolumeMedium {
     volume: Arc<Volume>,
     world_to_grid: Affine3A,
     grid_box: Aabb,
+    world_bounds: Aabb,
     min_world_spacing: f32,
     tfs: Vec<BakedTf>,
     shading: Vec<Shading>,
@@ -59,8 +60,15 @@ impl VolumeMedium {
             .length()
             .min(m.y_axis.length())
             .min(m.z_axis.length());
+        let grid_box = Aabb::new(Vec3::ZERO, volume.dims().as_vec3());
+        let world_bounds = (0..8).fold(Aabb::EMPTY, |b, i| {
+            let c = Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32)
+                * grid_box.max;
+            b.grow(grid_to_world.transform_point3(c))
+        });
         Self {
-            grid_box: Aabb::new(Vec3::ZERO, volume.dims().as_vec3()),
+            grid_box,
+            world_bounds,
             min_world_spacing,
             world_to_grid: grid_to_world.inverse(),
             volume,
@@ -118,6 +126,11 @@ impl VolumeMedium {
             self.world_to_grid.transform_point3(ray.origin),
             self.world_to_grid.transform_vector3(ray.dir),
         )
+    }
+
+    /// The world-space bounds of the instance's box.
+    pub fn world_bounds(&self) -> Aabb {
+        self.world_bounds
     }
 
     /// A world point in grid space.

@@ -40,6 +40,8 @@ pub struct RenderStats {
     pub null_collisions: u64,
     /// Bytes of macrocell ranges and majorants over all instances (shared grids once).
     pub accel_bytes: usize,
+    /// Seconds spent building the instance and triangle BVHs (part of `build_seconds`).
+    pub bvh_seconds: f64,
 }
 
 /// One camera sample's outcome.
@@ -119,9 +121,14 @@ impl Renderer {
             .or(scene.background)
             .unwrap_or(Vec3::ZERO);
         let aspect = settings.width as f32 / settings.height as f32;
+        // An empty scene still gets a valid view (of the unit box): it renders its
+        // background.
+        let bounds = Some(scene.bounds())
+            .filter(|b| !b.is_empty())
+            .unwrap_or(mdwt_core::Aabb::new(Vec3::ZERO, Vec3::ONE));
         let camera = scene
             .camera
-            .unwrap_or_else(|| Camera::frame(&scene.bounds(), aspect));
+            .unwrap_or_else(|| Camera::frame(&bounds, aspect));
         camera.validate()?;
         for (i, light) in scene.lights.iter().enumerate() {
             light
@@ -175,12 +182,15 @@ impl Renderer {
             check_trackable(i, &medium)?;
             media.push(medium);
         }
+        let world = pool.install(|| World::new(media, scene.meshes.clone()));
         let stats = RenderStats {
             threads,
             build_seconds: start.elapsed().as_secs_f64(),
+            bvh_seconds: world.bvh_seconds,
             accel_bytes,
             ..Default::default()
         };
+        let media = &world.media;
         let nyquist = media
             .iter()
             .map(|m| 0.5 * m.min_world_spacing())
@@ -204,7 +214,7 @@ impl Renderer {
         let mut r = Self {
             rays: camera.rays(settings.width, settings.height),
             camera,
-            world: World { media },
+            world,
             shader,
             background,
             unit_distance,
@@ -480,26 +490,38 @@ impl Renderer {
         }
     }
 
-    /// A Woodcock sample: the colour `c_m · S` of the first real collision, or the
-    /// background.
+    /// A Woodcock sample: the colour `c_m · S` of the first real collision before the
+    /// nearest surface; else the shaded surface; else the background.
     fn tracked(
         &self,
         ray: &Ray,
         rng: &mut Rng,
         counters: &mut Counters,
     ) -> ([f32; 4], Option<Hit>, Option<f32>) {
-        let hit =
-            self.world
-                .first_collision(self.settings.method, ray, f32::INFINITY, rng, counters);
-        match hit {
-            Some(h) => {
+        let surface = self.world.nearest_surface(ray, f32::INFINITY);
+        let t_s = surface.map_or(f32::INFINITY, |s| s.t);
+        let hit = self
+            .world
+            .first_collision(self.settings.method, ray, t_s, rng, counters);
+        match (hit, surface) {
+            (Some(h), _) => {
                 let c = h.color
                     * self
                         .shader
                         .at_collision(&self.world, &h, ray, rng, counters);
                 ([c.x, c.y, c.z, 1.0], hit, Some(h.t))
             }
-            None => (
+            (None, Some(s)) => {
+                let (blend, estimator) = (self.shader.blend, self.shader.estimator);
+                let c = self
+                    .shader
+                    .at_surface(&self.world, &s, ray, |shadow, t_max| {
+                        self.world
+                            .transmittance(blend, estimator, shadow, t_max, rng, counters)
+                    });
+                ([c.x, c.y, c.z, 1.0], None, Some(s.t))
+            }
+            (None, None) => (
                 [self.background.x, self.background.y, self.background.z, 0.0],
                 None,
                 None,
@@ -507,30 +529,51 @@ impl Renderer {
         }
     }
 
-    /// A marched sample; with lights, one marched shadow ray per light from the step
-    /// of largest weight shades the whole ray (SPEC section 4).
+    /// Transmittance by a marched shadow ray, 0 when a surface blocks it.
+    fn marched_visibility(
+        &self,
+        shadow: &Ray,
+        t_max: f32,
+        jitter: f32,
+        counters: &mut Counters,
+    ) -> f32 {
+        if self.world.surface_blocks(shadow, t_max) {
+            return 0.0;
+        }
+        march_transmittance(
+            &self.world.media,
+            shadow,
+            t_max,
+            &self.march,
+            jitter,
+            counters,
+        )
+    }
+
+    /// A marched sample up to the nearest surface, composited over that surface (or
+    /// the background). With lights, one marched shadow ray per light from the step of
+    /// largest weight shades the whole ray (SPEC section 4).
     fn marched(
         &self,
         ray: &Ray,
         rng: &mut Rng,
         counters: &mut Counters,
     ) -> ([f32; 4], Option<Hit>, Option<f32>) {
-        let m = march(&self.world.media, ray, &self.march, rng, counters);
-        let depth = m.t_peak.is_finite().then_some(m.t_peak);
+        let surface = self.world.nearest_surface(ray, f32::INFINITY);
+        let t_s = surface.map_or(f32::INFINITY, |s| s.t);
+        let m = march(&self.world.media, ray, t_s, &self.march, rng, counters);
+        let jitter = rng.next_f32();
+        let peak = m.t_peak.is_finite().then_some(m.t_peak);
         let mut color = m.color;
-        if let (false, Some(t)) = (self.shader.is_unlit(), depth) {
+        if let (false, Some(t)) = (self.shader.is_unlit(), peak) {
             let p = ray.at(t);
-            let jitter = rng.next_f32();
             let mut s = Vec3::splat(self.shader.ambient);
             for light in &self.shader.lights {
                 let ls = light.sample(p);
                 let v = if self.shader.shadows {
-                    let shadow = Ray::new(p, ls.to_light);
-                    march_transmittance(
-                        &self.world.media,
-                        &shadow,
+                    self.marched_visibility(
+                        &Ray::new(p, ls.to_light),
                         ls.distance,
-                        &self.march,
                         jitter,
                         counters,
                     )
@@ -541,8 +584,20 @@ impl Renderer {
             }
             color *= s;
         }
-        let c = color + (1.0 - m.alpha) * self.background;
-        ([c.x, c.y, c.z, m.alpha], None, depth)
+        let (behind, alpha) = match surface {
+            Some(sh) => {
+                let c = self
+                    .shader
+                    .at_surface(&self.world, &sh, ray, |shadow, t_max| {
+                        self.marched_visibility(shadow, t_max, jitter, counters)
+                    });
+                (c, 1.0)
+            }
+            None => (self.background, m.alpha),
+        };
+        let c = color + (1.0 - m.alpha) * behind;
+        let depth = peak.or(surface.map(|s| s.t));
+        ([c.x, c.y, c.z, alpha], None, depth)
     }
 }
 

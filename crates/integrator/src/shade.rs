@@ -11,6 +11,7 @@ use crate::settings::{Blend, ShadowEstimator};
 use crate::track::Counters;
 use crate::world::World;
 use glam::Vec3;
+use mdwt_accel::bvh::SurfaceHit;
 use mdwt_core::{Light, Ray, Rng, Shading};
 
 /// Gradients shorter than this fraction of the channel's largest extinction per voxel
@@ -72,6 +73,48 @@ impl Shader {
             s += ls.radiance * (v * g);
         }
         s
+    }
+
+    /// The colour of a surface hit: `albedo · (ambient + Σ_l E_l · V_l · max(0, n·l))`
+    /// with lights, the albedo itself without (SPEC section 4, with `S = 1` unlit as
+    /// for volumes). The normal is the triangle's, turned to face the viewer; shadow
+    /// rays leave from just above the surface. `visibility(ray, t_max)` estimates
+    /// `V_l` (Woodcock methods pass shadow-ray tracking, marchers a marched ray).
+    pub fn at_surface(
+        &self,
+        world: &World,
+        hit: &SurfaceHit,
+        ray: &Ray,
+        mut visibility: impl FnMut(&Ray, f32) -> f32,
+    ) -> Vec3 {
+        let mesh = &world.meshes[hit.mesh];
+        let albedo = mesh.albedo(hit.triangle, hit.u, hit.v);
+        if self.is_unlit() {
+            return albedo;
+        }
+        let mut n = mesh.normal(hit.triangle);
+        if n.dot(ray.dir) > 0.0 {
+            n = -n;
+        }
+        let p = ray.at(hit.t);
+        // Offset by a small fraction of the hit distance so the shadow ray does not
+        // find its own triangle.
+        let origin = p + n * (1e-4 * (1.0 + hit.t + p.abs().max_element()));
+        let mut s = Vec3::splat(self.ambient);
+        for light in &self.lights {
+            let ls = light.sample(origin);
+            let cos = n.dot(ls.to_light);
+            if cos <= 0.0 {
+                continue;
+            }
+            let v = if self.shadows {
+                visibility(&Ray::new(origin, ls.to_light), ls.distance)
+            } else {
+                1.0
+            };
+            s += ls.radiance * (v * cos);
+        }
+        albedo * s
     }
 
     /// `V_l` from `p` towards a light sample.

@@ -1,27 +1,75 @@
-//! All prepared volume instances of a scene, and the two queries light transport asks
-//! of them: the first real collision along a ray, and the transmittance along a ray.
+//! Everything a ray can meet in a scene: the prepared volume instances (with a BVH over
+//! their world bounds) and the opaque surfaces (with a BVH over their triangles), and
+//! the queries light transport asks of them: the nearest surface, the first real
+//! collision in the volumes, and the transmittance along a ray.
 
 use crate::medium::VolumeMedium;
 use crate::methods::{Hit, Walk, track};
 use crate::settings::{Blend, Method, ShadowEstimator};
 use crate::track::{Counters, Event, is_real, sample_segments};
-use mdwt_core::{Ray, Rng};
+use mdwt_accel::bvh::{InstanceBvh, SurfaceHit, TriangleBvh};
+use mdwt_core::{Mesh, Ray, Rng};
+use std::cell::RefCell;
 
 /// Below this running transmittance, ratio tracking plays Russian roulette.
 const ROULETTE_BELOW: f32 = 0.1;
 
-/// The media of a scene, in world space.
-#[derive(Clone, Debug, Default)]
+thread_local! {
+    /// Per-thread list of the instances a ray overlaps, reused so that tracing
+    /// allocates nothing once warmed up.
+    static OVERLAPS: RefCell<Vec<(f32, f32, u32)>> = const { RefCell::new(Vec::new()) };
+}
+
+/// The media and surfaces of a scene, in world space.
+#[derive(Debug)]
 pub struct World {
     /// The prepared instances.
     pub media: Vec<VolumeMedium>,
+    /// The opaque surfaces.
+    pub meshes: Vec<Mesh>,
+    volumes: InstanceBvh,
+    surfaces: TriangleBvh,
+    /// Seconds spent building the two BVHs.
+    pub bvh_seconds: f64,
 }
 
 impl World {
+    /// A world of `media` and `meshes`, building both BVHs (in parallel, on the
+    /// calling thread pool).
+    pub fn new(media: Vec<VolumeMedium>, meshes: Vec<Mesh>) -> Self {
+        let start = std::time::Instant::now();
+        let bounds: Vec<_> = media.iter().map(|m| m.world_bounds()).collect();
+        let volumes = InstanceBvh::build(&bounds);
+        let surfaces = TriangleBvh::build(&meshes);
+        Self {
+            media,
+            meshes,
+            volumes,
+            surfaces,
+            bvh_seconds: start.elapsed().as_secs_f64(),
+        }
+    }
+
+    /// The nearest surface along a world ray within `(0, t_max)`.
+    #[inline]
+    pub fn nearest_surface(&self, ray: &Ray, t_max: f32) -> Option<SurfaceHit> {
+        if self.surfaces.is_empty() {
+            return None;
+        }
+        self.surfaces.intersect(ray, 0.0, t_max)
+    }
+
+    /// Whether a surface blocks a world ray within `(0, t_max)`.
+    #[inline]
+    pub fn surface_blocks(&self, ray: &Ray, t_max: f32) -> bool {
+        !self.surfaces.is_empty() && self.surfaces.occluded(ray, 0.0, t_max)
+    }
+
     /// The first real collision along a world ray in `[0, t_max)` over all instances.
-    /// Each instance runs `method` on its own interval, clipped to the best collision
-    /// so far, so the result is the nearest of the per-instance first collisions: the
-    /// first collision in the union of all (instance, channel) densities.
+    /// Instances are visited nearest entry first; each runs `method` on its own
+    /// interval clipped to the best collision so far, and the walk stops once an entry
+    /// lies past it. The result is the nearest of the per-instance first collisions,
+    /// which is the first collision in the union of all (instance, channel) densities.
     pub fn first_collision(
         &self,
         method: Method,
@@ -30,32 +78,58 @@ impl World {
         rng: &mut Rng,
         counters: &mut Counters,
     ) -> Option<Hit> {
-        let mut best: Option<Hit> = None;
-        let mut t_best = t_max;
-        for (i, medium) in self.media.iter().enumerate() {
-            let g = medium.grid_ray(ray);
-            let Some((t0, t1)) = medium.interval(&g, 0.0, t_best) else {
-                continue;
-            };
-            let walk = Walk {
-                ray: &g,
-                t0,
-                t1,
-                rng: &mut *rng,
-                counters: &mut *counters,
-            };
-            if let Some(h) = track(method, medium, walk) {
-                t_best = h.t;
-                best = Some(Hit { instance: i, ..h });
-            }
+        if let [medium] = self.media.as_slice() {
+            // One instance (the common case) needs no BVH.
+            return self.track_instance(0, medium, method, ray, t_max, rng, counters);
         }
-        best
+        OVERLAPS.with_borrow_mut(|overlaps| {
+            self.volumes.overlaps(ray, 0.0, t_max, overlaps);
+            let mut best: Option<Hit> = None;
+            let mut t_best = t_max;
+            for &(t_enter, _, i) in overlaps.iter() {
+                if t_enter >= t_best {
+                    break;
+                }
+                let medium = &self.media[i as usize];
+                if let Some(h) =
+                    self.track_instance(i as usize, medium, method, ray, t_best, rng, counters)
+                {
+                    t_best = h.t;
+                    best = Some(h);
+                }
+            }
+            best
+        })
     }
 
-    /// An unbiased estimate of the transmittance `T(0, t_max)` of the blended medium
-    /// along a world ray (SPEC section 4's `V_l` through volumes): the product over
-    /// instances of per-instance estimates, by delta tracking (0 or 1) or ratio
-    /// tracking (a fraction, with Russian roulette once it is small).
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn track_instance(
+        &self,
+        i: usize,
+        medium: &VolumeMedium,
+        method: Method,
+        ray: &Ray,
+        t_max: f32,
+        rng: &mut Rng,
+        counters: &mut Counters,
+    ) -> Option<Hit> {
+        let g = medium.grid_ray(ray);
+        let (t0, t1) = medium.interval(&g, 0.0, t_max)?;
+        let walk = Walk {
+            ray: &g,
+            t0,
+            t1,
+            rng,
+            counters,
+        };
+        track(method, medium, walk).map(|h| Hit { instance: i, ..h })
+    }
+
+    /// An unbiased estimate of the transmittance `T(0, t_max)` along a world ray (SPEC
+    /// section 4's `V_l`): 0 when a surface blocks the ray, else the product over
+    /// instances of per-instance estimates of the blended medium, by delta tracking (0
+    /// or 1) or ratio tracking (a fraction, with Russian roulette once it is small).
     pub fn transmittance(
         &self,
         blend: Blend,
@@ -65,6 +139,9 @@ impl World {
         rng: &mut Rng,
         counters: &mut Counters,
     ) -> f32 {
+        if self.surface_blocks(ray, t_max) {
+            return 0.0;
+        }
         let mut tr = 1.0f32;
         for medium in &self.media {
             let g = medium.grid_ray(ray);

@@ -154,6 +154,16 @@ pub enum IoError {
         problem: String,
     },
 
+    /// An error about a file a scene refers to (a raw file, a TF file), prefixed with
+    /// the place in the scene that refers to it (`scene.gltf: node 2 'brain'`).
+    #[error("{origin}: {source}")]
+    InScene {
+        /// The scene file and the node (or other object) in it.
+        origin: String,
+        /// The error about the referenced file.
+        source: Box<IoError>,
+    },
+
     /// A `--tf` argument that is neither a file nor a built-in colour map.
     #[error("{arg}: no such transfer-function file, and not a built-in colour map ({})",
             mdwt_core::colormap::NAMES.join(", "))]

@@ -8,6 +8,10 @@
 //!   colour-map names (SPEC section 2), returned with warnings as [`TfLoad`].
 //! - [`manifest`]: the volume description object of SPEC section 3 (`MDWT_volume`),
 //!   on its own as a `volume.json` manifest, with a cache that loads each raw file once.
+//! - [`gltf_scene`]: glTF 2.0 scenes (`.gltf`, `.glb`; SPEC section 3): `MDWT_volume`
+//!   instances, triangle meshes with base colour textures, the camera,
+//!   `KHR_lights_punctual` lights and the `extras.mdwt` render settings, returned with
+//!   warnings as [`LoadedScene`].
 //! - [`png_file`], [`exr_file`], [`image_file`]: image output (SPEC section 6) and
 //!   reading back for tests and benchmarks.
 //!
@@ -15,6 +19,7 @@
 
 pub mod error;
 pub mod exr_file;
+pub mod gltf_scene;
 pub mod image_file;
 pub mod manifest;
 pub mod png_file;
@@ -23,6 +28,7 @@ pub mod tf_file;
 
 pub use error::{IoError, Result};
 pub use exr_file::{read_exr_rgba, write_exr};
+pub use gltf_scene::{LoadedScene, load_gltf_scene};
 pub use image_file::write_image;
 pub use png_file::{read_png, write_png};
 pub use raw::{

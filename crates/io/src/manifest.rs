@@ -212,7 +212,7 @@ pub fn load_volume_path(path: &Path) -> Result<LoadedVolume> {
     if ext == "gltf" || ext == "glb" {
         return Err(invalid(
             &file.display().to_string(),
-            "glTF scenes are not supported yet; give a volume directory, a volume.json or --raw files",
+            "is a glTF scene, not a volume description; load it with `mdwt_io::load_gltf_scene`",
         ));
     }
     let text = std::fs::read_to_string(&file).map_err(|e| IoError::file(&file, e))?;
