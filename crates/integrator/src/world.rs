@@ -143,10 +143,10 @@ impl World {
             return 0.0;
         }
         let mut tr = 1.0f32;
-        for medium in &self.media {
+        let mut through = |medium: &VolumeMedium, tr: f32| -> f32 {
             let g = medium.grid_ray(ray);
             let Some((t0, t1)) = medium.interval(&g, 0.0, t_max) else {
-                continue;
+                return tr;
             };
             let walk = Walk {
                 ray: &g,
@@ -155,14 +155,25 @@ impl World {
                 rng: &mut *rng,
                 counters: &mut *counters,
             };
-            tr = match estimator {
+            match estimator {
                 ShadowEstimator::Delta => tr * delta_transmittance(medium, blend, walk),
                 ShadowEstimator::Ratio => ratio_transmittance(medium, blend, walk, tr),
-            };
-            if tr == 0.0 {
-                break;
             }
+        };
+        if let [medium] = self.media.as_slice() {
+            return through(medium, tr);
         }
+        // Several instances: only those the BVH says the ray overlaps, in any order
+        // (the estimate is a product).
+        OVERLAPS.with_borrow_mut(|overlaps| {
+            self.volumes.overlaps(ray, 0.0, t_max, overlaps);
+            for &(_, _, i) in overlaps.iter() {
+                tr = through(&self.media[i as usize], tr);
+                if tr == 0.0 {
+                    break;
+                }
+            }
+        });
         tr
     }
 }
