@@ -20,6 +20,7 @@
 #![warn(missing_docs)]
 
 pub mod cli;
+pub mod estimate;
 pub mod fixtures;
 pub mod reference;
 pub mod stats;

@@ -26,12 +26,12 @@
 use glam::{Affine3A, UVec3, Vec3};
 use mdwt_core::{Camera, Channel, Scene, TransferFunction, Volume, VolumeInstance, VoxelData};
 use mdwt_integrator::{Blend as RmBlend, Method, RenderSettings, Renderer};
+use mdwt_tests::estimate::{Estimate, RGBA};
 use mdwt_tests::fixtures::{constant_tf, linear_tf, ramp_tf, random_volume};
 use mdwt_tests::stats::mean_chi2_bound;
 use mdwt_tests::{Blend, ReferenceSettings, reference_image};
 use std::sync::Arc;
 
-const RGBA: [&str; 4] = ["R", "G", "B", "A"];
 const W: u32 = 8;
 const H: u32 = 8;
 const BG: [f32; 3] = [0.2, 0.25, 0.3];
@@ -42,37 +42,16 @@ const NO_TERMINATION: f32 = 2.0;
 /// baked TF tables) on values of order 1.
 const F32_SLACK: f64 = 1e-5;
 
-/// Per-pixel means and standard errors of a render, RGBA flattened.
-#[derive(Clone, Debug)]
-struct Estimate {
-    means: Vec<f64>,
-    ses: Vec<f64>,
-}
-
-impl Estimate {
-    fn of(r: &Renderer) -> Self {
-        let (mut means, mut ses) = (Vec::new(), Vec::new());
-        for y in 0..r.settings().height {
-            for x in 0..r.settings().width {
-                let (m, s) = r.pixel_statistics(x, y);
-                means.extend(m);
-                ses.extend(s);
-            }
-        }
-        assert!(
-            means.iter().all(|v| v.is_finite()),
-            "{}: a pixel is not finite",
-            r.settings().method
-        );
-        Self { means, ses }
-    }
-}
-
 fn render(scene: &Scene, settings: RenderSettings) -> (Renderer, Estimate) {
     let mut r = Renderer::new(scene, settings.clone())
         .unwrap_or_else(|e| panic!("renderer for {settings:?}: {e}"));
     r.render();
     let e = Estimate::of(&r);
+    assert!(
+        e.means.iter().all(|v| v.is_finite()),
+        "{}: a pixel is not finite",
+        r.settings().method
+    );
     (r, e)
 }
 
@@ -442,6 +421,7 @@ fn marcher_converges_to_quadrature(method: Method, blend: Blend, spp: u32, steps
         .map(|((a, b), r)| 2.0 * (a - b).abs() + r)
         .collect();
     let exact = Estimate {
+        width: runs[3].width,
         means: reference,
         ses: vec![0.0; allowance.len()],
     };

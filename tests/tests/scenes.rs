@@ -14,39 +14,12 @@ use mdwt_core::{
     Camera, Channel, Light, Material, Mesh, Scene, TransferFunction, Volume, VoxelData,
 };
 use mdwt_integrator::{Method, RenderSettings, Renderer, ShadowEstimator};
+use mdwt_tests::estimate::{Estimate, RGBA};
 use mdwt_tests::fixtures::{instance, linear_tf, ramp_tf, random_volume};
 use mdwt_tests::reference::medium_at;
 use mdwt_tests::stats::{Summary, Tolerance, check_many};
 use mdwt_tests::{Blend, ReferenceSettings, reference_image};
 use std::sync::Arc;
-
-const RGBA: [&str; 4] = ["R", "G", "B", "A"];
-
-/// Per-pixel means and standard errors of a render, RGBA flattened.
-struct Estimate {
-    width: u32,
-    means: Vec<f64>,
-    ses: Vec<f64>,
-}
-
-impl Estimate {
-    fn of(renderer: &Renderer) -> Self {
-        let (w, h) = (renderer.settings().width, renderer.settings().height);
-        let (mut means, mut ses) = (Vec::new(), Vec::new());
-        for y in 0..h {
-            for x in 0..w {
-                let (m, s) = renderer.pixel_statistics(x, y);
-                means.extend(m);
-                ses.extend(s);
-            }
-        }
-        Self {
-            width: w,
-            means,
-            ses,
-        }
-    }
-}
 
 /// Renders `scene` to completion; every pixel must be finite.
 fn render(scene: &Scene, settings: RenderSettings) -> (Renderer, Estimate) {
