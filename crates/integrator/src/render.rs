@@ -266,7 +266,10 @@ impl Renderer {
         instance: usize,
         tfs: &[TransferFunction],
     ) -> Result<(), RenderError> {
-        let medium = &mut self.world.media[instance];
+        let count = self.world.media.len();
+        let medium = self.world.media.get_mut(instance).ok_or_else(|| {
+            RenderError::Settings(format!("no instance {instance} (the scene has {count})"))
+        })?;
         let tfs = complete_tfs(instance, medium.num_channels(), tfs)?;
         let unit = self.unit_distance;
         self.pool
