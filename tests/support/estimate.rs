@@ -1,5 +1,6 @@
 //! A render's per-pixel estimate, flattened for the statistical checks.
 
+use crate::stats::{Summary, Tolerance, check_many};
 use mdwt_integrator::Renderer;
 
 /// Names of the four components, for failure messages.
@@ -40,4 +41,60 @@ impl Estimate {
         let p = (i / 4) as u32;
         (p % self.width, p / self.width, RGBA[i % 4])
     }
+}
+
+/// Compares `est` with `expected` (whose own standard errors are `expected_se`, zero
+/// for a deterministic reference): every value within `tol.k_sigma` combined standard
+/// errors plus slack, with a message naming the pixel, component, both values and the
+/// standard error; then the χ² bound of [`check_many`]. Prints and returns the summary.
+pub fn compare(
+    name: &str,
+    est: &Estimate,
+    expected: &[f64],
+    expected_se: &[f64],
+    tol: &Tolerance,
+) -> Summary {
+    assert_eq!(est.means.len(), expected.len(), "{name}: sizes differ");
+    let se: Vec<f64> = est
+        .ses
+        .iter()
+        .zip(expected_se)
+        .map(|(a, b)| a.hypot(*b))
+        .collect();
+    for (i, ((&m, &r), &s)) in est.means.iter().zip(expected).zip(&se).enumerate() {
+        let err = (m - r).abs();
+        let (x, y, c) = est.locate(i);
+        assert!(
+            err <= tol.k_sigma * s + tol.abs_slack,
+            "{name}: pixel ({x}, {y}) {c}: mean {m:.6} vs expected {r:.6}: error {err:.3e} = \
+             {:.2} se (se {s:.3e}) exceeds {} se + {:.1e}",
+            err / s,
+            tol.k_sigma,
+            tol.abs_slack
+        );
+    }
+    let s = check_many(name, &est.means, &se, expected, tol);
+    eprintln!(
+        "{name}: {} values, max |z| {:.2}, mean chi2 {:.3}, mean error {:+.2e}",
+        s.n, s.max_z, s.mean_chi2, s.mean_error
+    );
+    s
+}
+
+/// RGBA pixels flattened into one list of values.
+pub fn flatten(image: &[[f64; 4]]) -> Vec<f64> {
+    image.iter().flatten().copied().collect()
+}
+
+/// The smallest standard error of each value over several estimates of one image.
+pub fn min_ses<'a>(runs: impl IntoIterator<Item = &'a Estimate>) -> Vec<f64> {
+    let mut out: Vec<f64> = Vec::new();
+    for e in runs {
+        if out.is_empty() {
+            out = e.ses.clone();
+        } else {
+            out.iter_mut().zip(&e.ses).for_each(|(o, s)| *o = o.min(*s));
+        }
+    }
+    out
 }

@@ -14,7 +14,7 @@ use mdwt_core::{
     Camera, Channel, Light, Material, Mesh, Scene, TransferFunction, Volume, VoxelData,
 };
 use mdwt_integrator::{Method, RenderSettings, Renderer, ShadowEstimator};
-use mdwt_tests::estimate::{Estimate, RGBA};
+use mdwt_tests::estimate::{Estimate, RGBA, compare, flatten, min_ses};
 use mdwt_tests::fixtures::{instance, linear_tf, ramp_tf, random_volume};
 use mdwt_tests::reference::medium_at;
 use mdwt_tests::stats::{Summary, Tolerance, check_many};
@@ -36,50 +36,6 @@ fn render(scene: &Scene, settings: RenderSettings) -> (Renderer, Estimate) {
     }
     let e = Estimate::of(&r);
     (r, e)
-}
-
-/// Compares `est` with `expected` (whose own standard errors are `expected_se`, zero
-/// for a deterministic expectation): each value within `tol.k_sigma` combined standard
-/// errors plus slack, reported by pixel and component, then [`check_many`]'s χ² bound.
-/// Prints and returns the summary.
-fn compare(
-    name: &str,
-    est: &Estimate,
-    expected: &[f64],
-    expected_se: &[f64],
-    tol: &Tolerance,
-) -> Summary {
-    assert_eq!(est.means.len(), expected.len(), "{name}: sizes differ");
-    let se: Vec<f64> = est
-        .ses
-        .iter()
-        .zip(expected_se)
-        .map(|(a, b)| a.hypot(*b))
-        .collect();
-    for (i, ((&m, &r), &s)) in est.means.iter().zip(expected).zip(&se).enumerate() {
-        let err = (m - r).abs();
-        assert!(
-            err <= tol.k_sigma * s + tol.abs_slack,
-            "{name}: pixel ({}, {}) {}: mean {m:.6} vs expected {r:.6}: error {err:.3e} = \
-             {:.2} se (se {s:.3e}) exceeds {} se + {:.1e}",
-            (i / 4) as u32 % est.width,
-            (i / 4) as u32 / est.width,
-            RGBA[i % 4],
-            err / s,
-            tol.k_sigma,
-            tol.abs_slack
-        );
-    }
-    let s = check_many(name, &est.means, &se, expected, tol);
-    eprintln!(
-        "{name}: {} values, max |z| {:.2}, mean chi2 {:.3}, mean error {:+.2e}",
-        s.n, s.max_z, s.mean_chi2, s.mean_error
-    );
-    s
-}
-
-fn flatten(image: &[[f64; 4]]) -> Vec<f64> {
-    image.iter().flatten().copied().collect()
 }
 
 /// The quadrature image of `scene` seen by `camera` (flattened RGBA), after checking
@@ -124,19 +80,6 @@ fn converged_reference(
     }
     eprintln!("{name}: quadrature converged (worst change {worst:.3} se)");
     reference
-}
-
-/// The smallest standard error of each value over several estimates of one image.
-fn min_ses<'a>(runs: impl IntoIterator<Item = &'a Estimate>) -> Vec<f64> {
-    let mut out: Vec<f64> = Vec::new();
-    for e in runs {
-        if out.is_empty() {
-            out = e.ses.clone();
-        } else {
-            out.iter_mut().zip(&e.ses).for_each(|(o, s)| *o = o.min(*s));
-        }
-    }
-    out
 }
 
 /// Fixture sanity: every pixel's expected alpha is well inside (0, 1), so each pixel's

@@ -17,9 +17,9 @@ use mdwt_core::{
     VoxelData,
 };
 use mdwt_integrator::{Method, RenderSettings, Renderer};
-use mdwt_tests::estimate::{Estimate, RGBA};
+use mdwt_tests::estimate::{Estimate, RGBA, compare, flatten, min_ses};
 use mdwt_tests::fixtures::random_volume;
-use mdwt_tests::stats::{Summary, Tolerance, Welford, check_many};
+use mdwt_tests::stats::{Tolerance, Welford};
 use mdwt_tests::{Blend, ReferenceSettings, reference_image};
 use std::sync::Arc;
 
@@ -43,51 +43,6 @@ fn assert_no_nan(name: &str, r: &Renderer) {
             i as u32 / im.width
         );
     }
-}
-
-/// Compares `est` with `expected` (whose own standard errors are `expected_se`, zero
-/// for a deterministic reference): every value within `tol.k_sigma` combined standard
-/// errors plus slack, with a message naming the pixel, component, both values and the
-/// standard error; then the χ² bound of [`check_many`]. Prints and returns the summary.
-fn compare(
-    name: &str,
-    est: &Estimate,
-    expected: &[f64],
-    expected_se: &[f64],
-    tol: &Tolerance,
-) -> Summary {
-    assert_eq!(est.means.len(), expected.len(), "{name}: sizes differ");
-    let se: Vec<f64> = est
-        .ses
-        .iter()
-        .zip(expected_se)
-        .map(|(a, b)| a.hypot(*b))
-        .collect();
-    for (i, ((&m, &r), &s)) in est.means.iter().zip(expected).zip(&se).enumerate() {
-        let err = (m - r).abs();
-        let ok = err <= tol.k_sigma * s + tol.abs_slack;
-        assert!(
-            ok,
-            "{name}: pixel ({}, {}) {}: mean {m:.6} vs expected {r:.6}: error {err:.3e} = \
-             {:.2} se (se {s:.3e}) exceeds {} se + {:.1e}",
-            (i / 4) as u32 % est.width,
-            (i / 4) as u32 / est.width,
-            RGBA[i % 4],
-            err / s,
-            tol.k_sigma,
-            tol.abs_slack
-        );
-    }
-    let s = check_many(name, &est.means, &se, expected, tol);
-    eprintln!(
-        "{name}: {} values, max |z| {:.2}, mean chi2 {:.3}, mean error {:+.2e}",
-        s.n, s.max_z, s.mean_chi2, s.mean_error
-    );
-    s
-}
-
-fn flatten(image: &[[f64; 4]]) -> Vec<f64> {
-    image.iter().flatten().copied().collect()
 }
 
 fn channel(name: &str, dims: UVec3, data: VoxelData) -> Arc<Channel> {
@@ -275,19 +230,6 @@ fn converged_reference(
         );
     }
     reference
-}
-
-/// The smallest standard error of each value over several estimates of one image.
-fn min_ses<'a>(runs: impl IntoIterator<Item = &'a Estimate>) -> Vec<f64> {
-    let mut out: Vec<f64> = Vec::new();
-    for e in runs {
-        if out.is_empty() {
-            out = e.ses.clone();
-        } else {
-            out.iter_mut().zip(&e.ses).for_each(|(o, s)| *o = o.min(*s));
-        }
-    }
-    out
 }
 
 /// Fixture sanity: every pixel's expected alpha is well inside (0, 1), so that each
