@@ -1,6 +1,6 @@
 //! Rays and axis-aligned boxes.
 
-use glam::Vec3;
+use glam::{Affine3A, Vec3};
 
 /// A ray `r(t) = origin + t·dir`. The direction need not be unit length: instances
 /// are traced in their own grid space with the world direction mapped but not
@@ -60,6 +60,24 @@ impl Aabb {
     /// The smallest box holding this one and `p`.
     pub fn grow(&self, p: Vec3) -> Aabb {
         Aabb::new(self.min.min(p), self.max.max(p))
+    }
+
+    /// The box's eight corners.
+    pub fn corners(&self) -> [Vec3; 8] {
+        std::array::from_fn(|i| {
+            Vec3::new(
+                if i & 1 == 0 { self.min.x } else { self.max.x },
+                if i & 2 == 0 { self.min.y } else { self.max.y },
+                if i & 4 == 0 { self.min.z } else { self.max.z },
+            )
+        })
+    }
+
+    /// The bounds of this box after an affine transform (of its eight corners).
+    pub fn transformed(&self, m: &Affine3A) -> Aabb {
+        self.corners()
+            .iter()
+            .fold(Aabb::EMPTY, |b, &c| b.grow(m.transform_point3(c)))
     }
 
     /// Centre point.

@@ -35,15 +35,7 @@ impl VolumeInstance {
 
     /// The world-space bounds of the transformed local box.
     pub fn world_bounds(&self) -> Aabb {
-        let b = self.volume.bounds();
-        (0..8).fold(Aabb::EMPTY, |acc, i| {
-            let corner = Vec3::new(
-                if i & 1 == 0 { b.min.x } else { b.max.x },
-                if i & 2 == 0 { b.min.y } else { b.max.y },
-                if i & 4 == 0 { b.min.z } else { b.max.z },
-            );
-            acc.grow(self.transform.transform_point3(corner))
-        })
+        self.volume.bounds().transformed(&self.transform)
     }
 }
 

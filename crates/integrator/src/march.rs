@@ -6,6 +6,7 @@
 use crate::medium::VolumeMedium;
 use crate::settings::Blend;
 use crate::track::Counters;
+use crate::world::{blended_majorant, blended_sigma};
 use glam::Vec3;
 use mdwt_core::{Ray, Rng};
 
@@ -107,15 +108,6 @@ impl Marched {
     }
 }
 
-/// The majorant that says whether a cell can hold any medium of `blend`.
-#[inline(always)]
-fn cell_majorant(medium: &VolumeMedium, cell: u32, blend: Blend) -> f32 {
-    match blend {
-        Blend::Density => medium.majorants().sum(cell),
-        Blend::Max | Blend::Mix => medium.majorants().max(cell),
-    }
-}
-
 /// Marches a world ray through all `media`. Sample `k` sits at
 /// `t_begin + (k + ξ)·Δ` with one jitter `ξ` per ray, where `t_begin` is where the ray
 /// enters the first volume; skipping empty cells never moves the lattice.
@@ -152,7 +144,7 @@ pub fn march(
         let mut point = Point::default();
         for m in media {
             let q = m.to_grid(x);
-            if m.contains(q) && cell_majorant(m, m.cell_at(q), p.blend) > 0.0 {
+            if m.contains(q) && blended_majorant(m, p.blend, m.cell_at(q)) > 0.0 {
                 point.add_medium(m, q, counters);
             }
         }
@@ -179,7 +171,7 @@ fn march_one(
     };
     let mut k_next = 0.0f32;
     for seg in medium.dda(&g, t_begin, t_end) {
-        if cell_majorant(medium, seg.cell, p.blend) <= 0.0 {
+        if blended_majorant(medium, p.blend, seg.cell) <= 0.0 {
             continue;
         }
         // First lattice index in this segment; never revisit one already marched.
@@ -224,8 +216,8 @@ pub fn march_transmittance(
                 break;
             }
             let q = g.at(t);
-            if cell_majorant(m, m.cell_at(q), p.blend) > 0.0 {
-                depth += crate::world::blended_sigma(m, p.blend, q, counters) * p.step;
+            if blended_majorant(m, p.blend, m.cell_at(q)) > 0.0 {
+                depth += blended_sigma(m, p.blend, q, counters) * p.step;
             }
             k += 1.0;
         }

@@ -61,11 +61,7 @@ impl VolumeMedium {
             .min(m.y_axis.length())
             .min(m.z_axis.length());
         let grid_box = Aabb::new(Vec3::ZERO, volume.dims().as_vec3());
-        let world_bounds = (0..8).fold(Aabb::EMPTY, |b, i| {
-            let c = Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32)
-                * grid_box.max;
-            b.grow(grid_to_world.transform_point3(c))
-        });
+        let world_bounds = grid_box.transformed(&grid_to_world);
         Self {
             grid_box,
             world_bounds,
