@@ -234,11 +234,13 @@ fn parse_floats<const N: usize>(s: &str) -> Result<[f32; N], String> {
         .map_err(|v: Vec<f32>| format!("expected {N} comma-separated numbers, got {}", v.len()))
 }
 
-fn parse_vec3(s: &str) -> Result<[f32; 3], String> {
+/// `X,Y,Z` (`--eye`, `--spacing`, …): three finite numbers.
+pub fn parse_vec3(s: &str) -> Result<[f32; 3], String> {
     parse_floats::<3>(s)
 }
 
-fn parse_light(s: &str) -> Result<[f32; 4], String> {
+/// `--light DX,DY,DZ[,E]`: a direction and an optional intensity (default 1).
+pub fn parse_light(s: &str) -> Result<[f32; 4], String> {
     let n = s.split(',').count();
     match n {
         3 => {
@@ -250,15 +252,18 @@ fn parse_light(s: &str) -> Result<[f32; 4], String> {
     }
 }
 
-fn parse_exposure(s: &str) -> Result<Exposure, String> {
+/// `--exposure auto|EV`.
+pub fn parse_exposure(s: &str) -> Result<Exposure, String> {
     Exposure::parse(s).map_err(|e| e.to_string())
 }
 
-fn parse_camera(s: &str) -> Result<[f32; 10], String> {
+/// `--camera`: eye, target, up and vertical field of view, ten finite numbers.
+pub fn parse_camera(s: &str) -> Result<[f32; 10], String> {
     parse_floats::<10>(s)
 }
 
-fn parse_dims(s: &str) -> Result<[u32; 3], String> {
+/// `--dims X,Y,Z`: three whole numbers.
+pub fn parse_dims(s: &str) -> Result<[u32; 3], String> {
     let v: Vec<u32> = s
         .split(',')
         .map(|x| {

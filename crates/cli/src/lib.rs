@@ -11,6 +11,13 @@ mod progress;
 mod render_cmd;
 mod setup;
 
+/// The parsers of flag values, public for the fuzz targets in `fuzz/`; not a stable
+/// API.
+#[doc(hidden)]
+pub mod value_parsers {
+    pub use crate::args::{parse_camera, parse_dims, parse_exposure, parse_light, parse_vec3};
+}
+
 use std::ffi::OsString;
 use std::process::ExitCode;
 

@@ -228,16 +228,27 @@ pub fn load_volume_path(path: &Path) -> Result<LoadedVolume> {
         ));
     }
     let text = std::fs::read_to_string(&file).map_err(|e| IoError::file(&file, e))?;
-    let origin = file.display().to_string();
-    let spec: VolumeSpec = serde_json::from_str(&text).map_err(|source| IoError::Json {
-        origin: origin.clone(),
+    let base = file.parent().unwrap_or(Path::new("."));
+    load_volume_json(&text, base, &file.display().to_string())
+}
+
+/// Parses the JSON text of a [`VolumeSpec`]; `origin` (the file) starts every message,
+/// which gives the line and column of a syntax error or a wrong field.
+pub fn parse_volume_spec(text: &str, origin: &str) -> Result<VolumeSpec> {
+    serde_json::from_str(text).map_err(|source| IoError::Json {
+        origin: origin.to_string(),
         what: "not a volume description",
         line: source.line(),
         column: source.column(),
         source,
-    })?;
-    let base = file.parent().unwrap_or(Path::new("."));
-    load_volume_spec(&spec, base, &origin, &mut ChannelCache::default())
+    })
+}
+
+/// Loads the volume of a manifest's JSON text, as [`load_volume_path`] does for a file:
+/// URIs are relative to `base`, and `origin` (the manifest) starts every message.
+pub fn load_volume_json(text: &str, base: &Path, origin: &str) -> Result<LoadedVolume> {
+    let spec = parse_volume_spec(text, origin)?;
+    load_volume_spec(&spec, base, origin, &mut ChannelCache::default())
 }
 
 #[cfg(test)]
@@ -285,6 +296,25 @@ mod tests {
             &v.volume.channels()[0],
             &v.volume.channels()[2]
         ));
+    }
+
+    #[test]
+    fn manifest_text_loads_like_a_file() {
+        let dir = write_dir();
+        let text = r#"{ "channels": [ { "uri": "a_2x2x2_uint8.raw", "transfer_function": "a.json" } ],
+                        "unit_distance": 0.5 }"#;
+        let v = load_volume_json(text, dir.path(), "mem.json").unwrap();
+        assert_eq!(v.volume.num_channels(), 1);
+        assert_eq!(v.unit_distance, Some(0.5));
+        assert!(v.transfer_functions[0].is_some());
+        let spec = parse_volume_spec(text, "mem.json").unwrap();
+        assert_eq!(spec.channels[0].uri, "a_2x2x2_uint8.raw");
+        let e = load_volume_json("{\n \"channels\": 3 }", dir.path(), "mem.json").unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            msg.starts_with("mem.json: not a volume description") && msg.contains("line 2"),
+            "{msg}"
+        );
     }
 
     #[test]

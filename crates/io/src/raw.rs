@@ -127,12 +127,43 @@ pub fn load_raw_channel(path: &Path, opts: &RawOptions) -> Result<Channel> {
 }
 
 fn load_with_layout(path: &Path, layout: RawLayout) -> Result<Channel> {
+    let (count, bytes) = layout_bytes(path, layout)?;
+    let mut file = File::open(path).map_err(|e| IoError::file(path, e))?;
+    let meta = file.metadata().map_err(|e| IoError::file(path, e))?;
+    if meta.is_dir() {
+        let e = std::io::Error::new(std::io::ErrorKind::IsADirectory, "is a directory");
+        return Err(IoError::file(path, e));
+    }
+    check_len(path, layout, meta.len(), bytes)?;
+    check_memory(path, bytes, available_memory())?;
+    let data =
+        read_voxels(&mut file, layout.scalar_type, count).map_err(|e| IoError::file(path, e))?;
+    new_channel(path, layout, data)
+}
+
+/// A raw channel from bytes already in memory (an embedding host's buffer, a fuzzer's
+/// input), checked exactly as [`load_raw_channel`] checks a file: `origin` stands for
+/// the file name, in messages and for the channel name (the part before the layout
+/// suffix, as [`channel_name`] takes it), and `bytes` must be exactly what `layout`
+/// needs.
+pub fn load_raw_from_slice(bytes: &[u8], layout: RawLayout, origin: &str) -> Result<Channel> {
+    let path = Path::new(origin);
+    let (count, expected) = layout_bytes(path, layout)?;
+    check_len(path, layout, bytes.len() as u64, expected)?;
+    // The slice is the allocation's justification: it is as large as the voxels.
+    let data = read_voxels(&mut &bytes[..], layout.scalar_type, count)
+        .map_err(|e| IoError::file(path, e))?;
+    new_channel(path, layout, data)
+}
+
+/// The voxel count and byte size of `layout`, refused when they do not fit in memory
+/// at all (`Vec` cannot hold more than `isize::MAX` bytes).
+fn layout_bytes(path: &Path, layout: RawLayout) -> Result<(usize, u64)> {
     let RawLayout { dims, scalar_type } = layout;
     let count = voxel_count(dims).map_err(|source| IoError::BadDims {
         path: path.to_path_buf(),
         source,
     })?;
-    // `Vec` cannot hold more than `isize::MAX` bytes.
     let bytes = count
         .checked_mul(scalar_type.size())
         .filter(|&b| isize::try_from(b).is_ok())
@@ -141,24 +172,25 @@ fn load_with_layout(path: &Path, layout: RawLayout) -> Result<Channel> {
             dims,
             scalar_type,
         })? as u64;
-    let mut file = File::open(path).map_err(|e| IoError::file(path, e))?;
-    let meta = file.metadata().map_err(|e| IoError::file(path, e))?;
-    if meta.is_dir() {
-        let e = std::io::Error::new(std::io::ErrorKind::IsADirectory, "is a directory");
-        return Err(IoError::file(path, e));
-    }
-    if meta.len() != bytes {
+    Ok((count, bytes))
+}
+
+/// The input must be exactly as long as the layout says.
+fn check_len(path: &Path, layout: RawLayout, actual: u64, expected: u64) -> Result<()> {
+    if actual != expected {
         return Err(IoError::SizeMismatch {
             path: path.to_path_buf(),
-            actual: meta.len(),
-            expected: bytes,
-            dims,
-            scalar_type,
+            actual,
+            expected,
+            dims: layout.dims,
+            scalar_type: layout.scalar_type,
         });
     }
-    check_memory(path, bytes, available_memory())?;
-    let data = read_voxels(&mut file, scalar_type, count).map_err(|e| IoError::file(path, e))?;
-    Channel::new(channel_name(path), dims, data).map_err(|source| IoError::Volume {
+    Ok(())
+}
+
+fn new_channel(path: &Path, layout: RawLayout, data: VoxelData) -> Result<Channel> {
+    Channel::new(channel_name(path), layout.dims, data).map_err(|source| IoError::Volume {
         origin: path.display().to_string(),
         source,
     })
@@ -266,7 +298,7 @@ macro_rules! impl_le_float {
 }
 impl_le_float!(f32 => u32, f64 => u64);
 
-fn read_vec<T: LittleEndian>(file: &mut File, count: usize) -> std::io::Result<Vec<T>> {
+fn read_vec<T: LittleEndian>(file: &mut impl Read, count: usize) -> std::io::Result<Vec<T>> {
     let mut v = vec![T::zeroed(); count];
     file.read_exact(bytemuck::cast_slice_mut(&mut v))?;
     for x in &mut v {
@@ -275,7 +307,7 @@ fn read_vec<T: LittleEndian>(file: &mut File, count: usize) -> std::io::Result<V
     Ok(v)
 }
 
-fn read_voxels(file: &mut File, ty: ScalarType, count: usize) -> std::io::Result<VoxelData> {
+fn read_voxels(file: &mut impl Read, ty: ScalarType, count: usize) -> std::io::Result<VoxelData> {
     Ok(match ty {
         ScalarType::U8 => VoxelData::U8(read_vec(file, count)?),
         ScalarType::I8 => VoxelData::I8(read_vec(file, count)?),
@@ -393,6 +425,39 @@ mod tests {
         std::fs::write(&path, [0x01, 0x02, 0x03, 0x04]).unwrap();
         let c = load_raw_channel(&path, &RawOptions::default()).unwrap();
         assert_eq!(c.data(), &VoxelData::U16(vec![0x0201, 0x0403]));
+    }
+
+    #[test]
+    fn slices_load_like_files() {
+        let dir = TempDir::new().unwrap();
+        for t in ScalarType::ALL {
+            let data = sample_data(t, 6);
+            let name = format!("s_3x2x1_{}.raw", t.name());
+            let path = dir.path().join(&name);
+            write_raw(&path, &data).unwrap();
+            let bytes = std::fs::read(&path).unwrap();
+            let layout = parse_raw_name(&path).unwrap();
+            let c = load_raw_from_slice(&bytes, layout, &name).unwrap();
+            assert_eq!(
+                c.data(),
+                load_raw_channel(&path, &RawOptions::default())
+                    .unwrap()
+                    .data()
+            );
+            assert_eq!((c.name(), c.dims()), ("s", UVec3::new(3, 2, 1)));
+            let e = load_raw_from_slice(&bytes[1..], layout, &name).unwrap_err();
+            let msg = e.to_string();
+            assert!(
+                msg.starts_with(&format!("{name}: file is {} bytes", bytes.len() - 1)),
+                "{msg}"
+            );
+        }
+        let huge = RawLayout {
+            dims: UVec3::splat(u32::MAX),
+            scalar_type: ScalarType::U8,
+        };
+        let e = load_raw_from_slice(&[], huge, "h.raw").unwrap_err();
+        assert!(matches!(e, IoError::BadDims { .. }), "{e}");
     }
 
     #[test]

@@ -103,16 +103,32 @@ fn invalid(origin: impl Into<String>, problem: impl Into<String>) -> IoError {
 /// Loads a `.gltf` or `.glb` scene. URIs are relative to the file's directory.
 pub fn load_gltf_scene(path: &Path) -> Result<LoadedScene> {
     let bytes = std::fs::read(path).map_err(|e| IoError::file(path, e))?;
-    let file = path.display().to_string();
-    let base = path.parent().unwrap_or(Path::new("")).to_path_buf();
     let glb_name = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("glb"));
+    load_gltf_from_slice(
+        &bytes,
+        path.parent().unwrap_or(Path::new("")),
+        glb_name || bytes.starts_with(b"glTF"),
+        &path.display().to_string(),
+    )
+}
+
+/// Loads a scene from the bytes of a `.gltf` file, or of a `.glb` container when
+/// `glb`, as [`load_gltf_scene`] does for a file: URIs (buffers, images, volumes, TF
+/// files) are relative to `base_dir`, and `origin` (the file name) starts every
+/// message.
+pub fn load_gltf_from_slice(
+    bytes: &[u8],
+    base_dir: &Path,
+    glb: bool,
+    origin: &str,
+) -> Result<LoadedScene> {
     // The gltf crate unwraps values its validation has vouched for; should some input
     // slip past that validation, report it like any other bad input instead of
     // unwinding through the caller.
     std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        load_from_bytes(&bytes, glb_name || bytes.starts_with(b"glTF"), &file, base)
+        load_from_bytes(bytes, glb, origin, base_dir.to_path_buf())
     }))
     .unwrap_or_else(|panic| {
         let what = panic
@@ -121,7 +137,7 @@ pub fn load_gltf_scene(path: &Path) -> Result<LoadedScene> {
             .or_else(|| panic.downcast_ref::<String>().cloned())
             .unwrap_or_default();
         Err(invalid(
-            &file,
+            origin,
             format!("the glTF document could not be read ({})", one_line(&what)),
         ))
     })

@@ -5,6 +5,7 @@
 mod errors;
 mod exporters;
 mod scene;
+mod slice;
 
 use super::*;
 use crate::raw::write_raw;
