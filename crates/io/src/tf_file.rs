@@ -99,6 +99,9 @@ pub fn tf_to_json(tf: &TransferFunction) -> String {
         "\"opacity\": {}",
         list(tf.opacity.iter().map(|p| row(p)).collect())
     ));
+    if let Some(shading) = &tf.shading {
+        fields.push(format!("\"shading\": {}", json(shading)));
+    }
     format!("{{\n  {}\n}}\n", fields.join(",\n  "))
 }
 
@@ -352,6 +355,16 @@ mod tests {
         named.name = Some("quote \" and \\".into());
         named.domain = None;
         assert_eq!(parse_tf_json(&tf_to_json(&named), "c").unwrap().tf, named);
+
+        // Found by the `tf` fuzz target: the shading parameters were dropped.
+        let mut shaded = tf.clone();
+        shaded.shading = Some(mdwt_core::Shading {
+            diffuse: 0.5,
+            specular: 0.125,
+            shininess: 8.0,
+        });
+        let text = tf_to_json(&shaded);
+        assert_eq!(parse_tf_json(&text, "d").unwrap().tf, shaded, "{text}");
 
         let minimal = r#"{"color": [[0, 1, 1, 1]], "opacity": [[0, 0.5]]}"#;
         let tf = parse_tf_json(minimal, "m").unwrap().tf;
