@@ -271,7 +271,13 @@ impl BakedTf {
     /// Bakes `tf` for a channel whose finite values span `range` (used for the default
     /// domain), with extinction per `unit_distance` world units.
     pub fn new(tf: &TransferFunction, range: Option<ValueRange>, unit_distance: f32) -> Self {
+        // Lookups run in f32, on values sampled as f32: a domain end beyond the f32 range
+        // (legal in f64, or the range of a float64 channel) would become an infinite
+        // `d0` and a zero scale, and `(f − d0) · scale` NaN. Clamped to that range, the
+        // lookup is finite for every value; domains within it are unchanged.
         let (d0, d1) = tf.resolved_domain(range);
+        let f32_range = |d: f64| d.clamp(-f32::MAX as f64, f32::MAX as f64);
+        let (d0, d1) = (f32_range(d0), f32_range(d1));
         // A constant channel's default domain: a huge finite scale sends f = d0 to 0 and
         // anything above it to 1 after clamping, without a branch in the lookup.
         let scale = if d1 > d0 {
@@ -356,6 +362,42 @@ impl BakedTf {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Found by the `tf` fuzz target: a ParaView export with a point at -5.6e57 gave a
+    /// domain whose f32 start was −∞ and whose f32 scale was 0, so every lookup was NaN.
+    #[test]
+    fn domains_beyond_f32_bake_to_finite_tables() {
+        let ramp = TransferFunction::new(vec![[0.0, 1.0, 1.0, 1.0]], vec![[0.0, 0.0], [1.0, 1.0]]);
+        let cases = [
+            (Some([-5.6e57, 1.0]), None),
+            (Some([-1e300, 1e300]), None),
+            (Some([1e39, 1e40]), None),
+            (None, Some((-1e300, 3.0))),
+            (None, Some((2.0, 1e300))),
+        ];
+        for (domain, range) in cases {
+            let tf = TransferFunction {
+                domain,
+                ..ramp.clone()
+            };
+            tf.validate().unwrap();
+            let range = range.map(|(min, max)| ValueRange { min, max });
+            let baked = BakedTf::new(&tf, range, 1.0);
+            for f in [-f32::MAX, -1e30, -1.0, 0.0, 0.5, 1.0, 1e30, f32::MAX] {
+                let s = baked.sigma(f);
+                assert!(
+                    (0.0..=1.0).contains(&s),
+                    "{domain:?} {range:?}: sigma({f}) = {s}"
+                );
+                assert!(baked.color(f).is_finite());
+                assert!(baked.max_sigma(f, f).is_finite());
+            }
+        }
+        // Values far above the start of a domain beyond f32 get the top of the table.
+        let tf = ramp.with_domain(-5.6e57, 1.0);
+        let s = BakedTf::new(&tf, None, 1.0).sigma(0.0);
+        assert!((s - 1.0).abs() < 1e-6, "{s}");
+    }
 
     fn tf() -> TransferFunction {
         TransferFunction::new(
