@@ -173,6 +173,7 @@ fn load_from_bytes(bytes: &[u8], glb: bool, file: &str, base: PathBuf) -> Result
     // All are checked above; the gltf crate's validation would reject MDWT_volume,
     // which it does not know.
     root.extensions_required.clear();
+    check_position_accessors(&root, file)?;
     let doc = Document::from_json(root)
         .map_err(|e| invalid(file, one_line(&e.to_string()).trim_end_matches(';')))?;
     let mut warnings = Vec::new();
@@ -203,6 +204,32 @@ fn load_from_bytes(bytes: &[u8], glb: bool, file: &str, base: PathBuf) -> Result
         scene, warnings, ..
     } = loader;
     Ok(LoadedScene { scene, warnings })
+}
+
+/// gltf-json 1.4.1 validates a primitive's `POSITION` accessor by indexing the
+/// accessors unchecked, a panic for an index past their end (found by the `gltf` fuzz
+/// target): those indices are checked here first.
+fn check_position_accessors(root: &gltf::json::Root, file: &str) -> Result<()> {
+    use gltf::json::mesh::Semantic;
+    use gltf::json::validation::Checked;
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            let Some(i) = prim.attributes.get(&Checked::Valid(Semantic::Positions)) else {
+                continue;
+            };
+            if i.value() >= root.accessors.len() {
+                return Err(invalid(
+                    format!("{file}: mesh {m} primitive {p}"),
+                    format!(
+                        "POSITION accessor {} does not exist (the file has {} accessors)",
+                        i.value(),
+                        root.accessors.len()
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// State while one file is turned into a [`Scene`].

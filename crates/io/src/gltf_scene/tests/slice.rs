@@ -36,3 +36,23 @@ fn slices_load_like_files() {
         assert!(e.contains("dens_2x3x4_float32.raw"), "{e}");
     }
 }
+
+/// Found by the `gltf` fuzz target: gltf-json's validation indexed the accessors with
+/// a primitive's POSITION unchecked and panicked (caught, but a panic nonetheless, and
+/// an abort in a host built with `panic = "abort"`).
+#[test]
+fn a_position_accessor_past_the_end_is_an_error_not_a_panic() {
+    let mut f = Fixture::new();
+    f.doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = json!(7);
+    let path = f.write_embedded();
+    let bytes = std::fs::read(&path).unwrap();
+    let base = path.parent().unwrap();
+    // A panic would be caught and reported as "the glTF document could not be read".
+    let e = load_gltf_from_slice(&bytes, base, false, "p.gltf")
+        .unwrap_err()
+        .to_string();
+    assert_eq!(
+        e,
+        "p.gltf: mesh 0 primitive 0: POSITION accessor 7 does not exist (the file has 3 accessors)"
+    );
+}
