@@ -685,4 +685,56 @@ mod tests {
             }
         ));
     }
+
+    mod prop {
+        use super::*;
+        use proptest::prelude::*;
+
+        fn scalar_type() -> impl Strategy<Value = ScalarType> {
+            proptest::sample::select(ScalarType::ALL.to_vec())
+        }
+
+        proptest! {
+            /// Every layout written as a name parses back; any other file name gives
+            /// `None` or a layout, never a panic.
+            #[test]
+            fn names_round_trip(
+                stem in "[a-z_]{0,8}",
+                dims in proptest::array::uniform3(1u32..),
+                t in scalar_type(),
+                junk in "\\PC{0,40}",
+            ) {
+                let name = format!("{stem}_{}x{}x{}_{}.raw", dims[0], dims[1], dims[2], t.name());
+                let layout = RawLayout { dims: UVec3::from_array(dims), scalar_type: t };
+                prop_assert_eq!(parse_raw_name(Path::new(&name)), Some(layout));
+                let _ = parse_raw_name(Path::new(&junk));
+                let _ = channel_name(Path::new(&junk));
+            }
+
+            /// Bytes load exactly when they are as many as the layout needs, and then
+            /// read back as the same bytes.
+            #[test]
+            fn slices_load_iff_their_length_fits(
+                dims in proptest::array::uniform3(1u32..5),
+                t in scalar_type(),
+                bytes in proptest::collection::vec(any::<u8>(), 0..600),
+            ) {
+                let layout = RawLayout { dims: UVec3::from_array(dims), scalar_type: t };
+                let needed = (dims[0] * dims[1] * dims[2]) as usize * t.size();
+                let bytes = if bytes.len() >= needed && bytes.len() % 2 == 0 {
+                    &bytes[..needed]
+                } else {
+                    &bytes[..]
+                };
+                let loaded = load_raw_from_slice(bytes, layout, "p_1x1x1_uint8.raw");
+                prop_assert_eq!(loaded.is_ok(), bytes.len() == needed);
+                if let Ok(c) = loaded {
+                    let dir = TempDir::new().unwrap();
+                    let path = dir.path().join("p.raw");
+                    write_raw(&path, c.data()).unwrap();
+                    prop_assert_eq!(std::fs::read(&path).unwrap(), bytes);
+                }
+            }
+        }
+    }
 }

@@ -366,6 +366,12 @@ mod tests {
         let text = tf_to_json(&shaded);
         assert_eq!(parse_tf_json(&text, "d").unwrap().tf, shaded, "{text}");
 
+        // Found by the round-trip proptest: a domain end that needs 17 digits read back
+        // one ulp off before serde_json parsed correctly rounded (`float_roundtrip`).
+        let mut wide = tf.clone();
+        wide.domain = Some([-7.8921223341580135e28, 2.9786839551490067e29]);
+        assert_eq!(parse_tf_json(&tf_to_json(&wide), "w").unwrap().tf, wide);
+
         let minimal = r#"{"color": [[0, 1, 1, 1]], "opacity": [[0, 0.5]]}"#;
         let tf = parse_tf_json(minimal, "m").unwrap().tf;
         assert_eq!((tf.domain, tf.opacity_scale), (None, 1.0));
@@ -580,5 +586,71 @@ mod tests {
                 .starts_with(&format!("{}: invalid JSON", path.display())),
             "{e}"
         );
+    }
+
+    mod prop {
+        use super::*;
+        use proptest::prelude::*;
+
+        /// Sorted `x` in `[0, 1]` with values in `[0, 1]`, `N` numbers per point.
+        fn points<const N: usize>() -> impl Strategy<Value = Vec<[f32; N]>> {
+            proptest::collection::vec(proptest::array::uniform::<_, N>(0.0f32..=1.0), 1..6)
+                .prop_map(|mut v| {
+                    v.sort_by(|a, b| a[0].total_cmp(&b[0]));
+                    v
+                })
+        }
+
+        fn tf() -> impl Strategy<Value = TransferFunction> {
+            (
+                points::<4>(),
+                points::<2>(),
+                proptest::option::of((-1e30f64..1e30, 1e-6f64..1e30)),
+                0.0f32..1e6,
+                proptest::option::of("\\PC{0,12}"),
+                proptest::option::of(proptest::array::uniform3(0.0f32..100.0)),
+            )
+                .prop_map(|(color, opacity, domain, scale, name, shading)| {
+                    TransferFunction {
+                        name,
+                        domain: domain
+                            .map(|(d0, w)| [d0, d0 + w])
+                            .filter(|[d0, d1]| d0 < d1),
+                        opacity_scale: scale,
+                        color,
+                        opacity,
+                        shading: shading.map(|[diffuse, specular, shininess]| mdwt_core::Shading {
+                            diffuse,
+                            specular,
+                            shininess,
+                        }),
+                    }
+                })
+        }
+
+        proptest! {
+            /// The native JSON of any valid TF reads back as the same TF.
+            #[test]
+            fn native_json_round_trips(tf in tf()) {
+                tf.validate().unwrap();
+                let text = tf_to_json(&tf);
+                let load = parse_tf_json(&text, "p.json").unwrap();
+                prop_assert_eq!(&load.tf, &tf, "{}", text);
+                prop_assert!(load.warnings.is_empty());
+            }
+
+            /// Any text is a TF or an error; what parses validates, and the inline
+            /// (`Value`) path agrees with the text path.
+            #[test]
+            fn any_text_is_a_tf_or_an_error(text in "\\PC{0,80}") {
+                let parsed = parse_tf_json(&text, "p.json");
+                if let Ok(load) = &parsed {
+                    prop_assert!(load.tf.validate().is_ok());
+                }
+                if let Ok(v) = serde_json::from_str::<Value>(&text) {
+                    prop_assert_eq!(tf_from_value(&v, "p.json").is_ok(), parsed.is_ok());
+                }
+            }
+        }
     }
 }
