@@ -275,3 +275,57 @@ pub fn parse_dims(s: &str) -> Result<[u32; 3], String> {
     v.try_into()
         .map_err(|v: Vec<u32>| format!("expected 3 comma-separated dimensions, got {}", v.len()))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn join(v: &[f32]) -> String {
+        v.iter().map(f32::to_string).collect::<Vec<_>>().join(", ")
+    }
+
+    #[test]
+    fn values_parse_or_explain() {
+        assert_eq!(parse_vec3(" 1, -2.5,3e2"), Ok([1.0, -2.5, 300.0]));
+        assert_eq!(parse_light("0,-1,0"), Ok([0.0, -1.0, 0.0, 1.0]));
+        assert_eq!(parse_dims("99,117,95"), Ok([99, 117, 95]));
+        assert_eq!(parse_exposure("auto"), Ok(Exposure::Auto));
+        for (got, needle) in [
+            (parse_vec3("1,2").unwrap_err(), "got 2"),
+            (parse_vec3("1,x,2").unwrap_err(), "`x` is not a number"),
+            (parse_vec3("1,inf,2").unwrap_err(), "finite"),
+            (parse_light("1,2,3,4,5").unwrap_err(), "got 5 numbers"),
+            (parse_camera("").unwrap_err(), "not a number"),
+            (parse_dims("1,2,-3").unwrap_err(), "not a whole number"),
+            (parse_exposure("1e3").unwrap_err(), "within"),
+        ] {
+            assert!(got.contains(needle), "{got}");
+        }
+    }
+
+    proptest! {
+        /// Finite numbers printed as flags read back exactly; any other text is an
+        /// error, never a panic or a non-finite value.
+        #[test]
+        fn values_round_trip(v in proptest::array::uniform10(any::<f32>()
+            .prop_filter("finite", |x| x.is_finite())), d in any::<[u32; 3]>()) {
+            prop_assert_eq!(parse_camera(&join(&v)), Ok(v));
+            prop_assert_eq!(parse_vec3(&join(&v[..3])), Ok([v[0], v[1], v[2]]));
+            prop_assert_eq!(parse_light(&join(&v[..4])), Ok([v[0], v[1], v[2], v[3]]));
+            prop_assert_eq!(parse_dims(&format!("{},{} ,{}", d[0], d[1], d[2])), Ok(d));
+        }
+
+        #[test]
+        fn any_text_is_a_value_or_an_error(s in "\\PC{0,40}") {
+            for v in [parse_vec3(&s).map(|v| v.to_vec()), parse_light(&s).map(|v| v.to_vec()),
+                      parse_camera(&s).map(|v| v.to_vec())].into_iter().flatten() {
+                prop_assert!(v.iter().all(|x| x.is_finite()));
+            }
+            let _ = parse_dims(&s);
+            if let Ok(e) = parse_exposure(&s) {
+                prop_assert!(e.validate().is_ok());
+            }
+        }
+    }
+}

@@ -56,3 +56,30 @@ fn a_position_accessor_past_the_end_is_an_error_not_a_panic() {
         "p.gltf: mesh 0 primitive 0: POSITION accessor 7 does not exist (the file has 3 accessors)"
     );
 }
+
+mod prop {
+    use super::super::container::{decode_base64, percent_decode, split_glb};
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// Base64 of any bytes decodes back to them; percent decoding never grows the
+        /// text; any bytes split as a GLB container or give an error.
+        #[test]
+        fn containers_and_uris(bytes in proptest::collection::vec(any::<u8>(), 0..200),
+                               text in "\\PC{0,40}") {
+            prop_assert_eq!(decode_base64(&base64(&bytes)), Some(bytes.clone()));
+            let _ = decode_base64(&text);
+            prop_assert!(percent_decode(&text).len() <= text.len());
+            if let Ok((json, bin)) = split_glb(&bytes, "p.glb") {
+                prop_assert!(json.len() + bin.map_or(0, <[u8]>::len) <= bytes.len());
+            }
+            let mut glb = b"glTF\x02\0\0\0".to_vec();
+            glb.extend_from_slice(&((bytes.len() + 12) as u32).to_le_bytes());
+            glb.extend_from_slice(&bytes);
+            let _ = split_glb(&glb, "p.glb");
+            let _ = load_gltf_from_slice(&glb, Path::new("."), true, "p.glb");
+            let _ = load_gltf_from_slice(text.as_bytes(), Path::new("."), false, "p.gltf");
+        }
+    }
+}
