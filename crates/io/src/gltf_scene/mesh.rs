@@ -16,6 +16,10 @@ use std::sync::Arc;
 const TEXTURE_TRANSFORM: &str = "KHR_texture_transform";
 const EMISSIVE_STRENGTH: &str = "KHR_materials_emissive_strength";
 
+/// Largest base colour texture loaded, in texels: 8192 × 8192, 1 GiB as linear f32
+/// RGBA (twice that while it is converted).
+const MAX_TEXELS: u64 = 1 << 26;
+
 /// Where a texture's UVs come from: a `TEXCOORD_n` set and a transform.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct UvSource {
@@ -105,7 +109,7 @@ impl Loader<'_> {
                 format!("`{}`", short_uri(uri)),
             ),
         };
-        let decoded = image::load_from_memory(&bytes).map_err(|e| {
+        let undecodable = |e: image::ImageError| {
             invalid(
                 &origin,
                 format!(
@@ -113,7 +117,24 @@ impl Loader<'_> {
                     one_line(&e.to_string())
                 ),
             )
-        })?;
+        };
+        // A few kilobytes of PNG can claim any size: check it from the header before
+        // anything is decoded.
+        let (width, height) = image::ImageReader::new(std::io::Cursor::new(&bytes))
+            .with_guessed_format()
+            .map_err(image::ImageError::IoError)
+            .and_then(|r| r.into_dimensions())
+            .map_err(undecodable)?;
+        if width as u64 * height as u64 > MAX_TEXELS {
+            return Err(invalid(
+                &origin,
+                format!(
+                    "{source} is a {width}x{height} image; textures of more than \
+                     {MAX_TEXELS} texels (8192x8192) are not loaded"
+                ),
+            ));
+        }
+        let decoded = image::load_from_memory(&bytes).map_err(undecodable)?;
         let rgba = decoded.into_rgba32f();
         let (width, height) = rgba.dimensions();
         let texels = rgba

@@ -83,3 +83,49 @@ mod prop {
         }
     }
 }
+
+/// Found while writing the fuzz targets (and confirmed by the `gltf` target's
+/// `-malloc_limit_mb=2048` on a hand-made input): a 48 KB one-bit PNG of 20000 × 20000
+/// pixels asked for 6.4 GB as f32 RGBA. The size is now checked from the header, so this
+/// PNG, with no pixel data at all, is refused before anything is decoded.
+#[test]
+fn huge_textures_are_refused_from_their_header() {
+    let mut png = b"\x89PNG\r\n\x1a\n\0\0\0\x0dIHDR".to_vec();
+    let ihdr = [20000u32.to_be_bytes(), 20000u32.to_be_bytes()].concat();
+    png.extend_from_slice(&ihdr);
+    png.extend_from_slice(&[1, 0, 0, 0, 0]);
+    let crc = crc32(&png[12..]);
+    png.extend_from_slice(&crc.to_be_bytes());
+    for kind in [b"IDAT", b"IEND"] {
+        png.extend_from_slice(&[0; 4]);
+        png.extend_from_slice(kind);
+        png.extend_from_slice(&crc32(kind).to_be_bytes());
+    }
+    let mut f = Fixture::new();
+    f.doc["images"] = json!([{ "uri": format!("data:image/png;base64,{}", base64(&png)) }]);
+    f.doc["textures"] = json!([{ "source": 0 }]);
+    f.doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = json!({ "index": 0 });
+    let e = load_gltf_scene(&f.write_embedded())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.ends_with("image 0: `data:image/png;base64,…` is a 20000x20000 image; textures of more than 67108864 texels (8192x8192) are not loaded"),
+        "{e}"
+    );
+}
+
+/// CRC-32 (IEEE) of PNG chunks.
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut c = !0u32;
+    for &b in bytes {
+        c ^= b as u32;
+        for _ in 0..8 {
+            c = if c & 1 != 0 {
+                0xEDB8_8320 ^ (c >> 1)
+            } else {
+                c >> 1
+            };
+        }
+    }
+    !c
+}
