@@ -173,7 +173,7 @@ fn load_from_bytes(bytes: &[u8], glb: bool, file: &str, base: PathBuf) -> Result
     // All are checked above; the gltf crate's validation would reject MDWT_volume,
     // which it does not know.
     root.extensions_required.clear();
-    check_position_accessors(&root, file)?;
+    check_what_gltf_unwraps(&root, file)?;
     let doc = Document::from_json(root)
         .map_err(|e| invalid(file, one_line(&e.to_string()).trim_end_matches(';')))?;
     let mut warnings = Vec::new();
@@ -206,12 +206,22 @@ fn load_from_bytes(bytes: &[u8], glb: bool, file: &str, base: PathBuf) -> Result
     Ok(LoadedScene { scene, warnings })
 }
 
-/// gltf-json 1.4.1 validates a primitive's `POSITION` accessor by indexing the
-/// accessors unchecked, a panic for an index past their end (found by the `gltf` fuzz
-/// target): those indices are checked here first.
-fn check_position_accessors(root: &gltf::json::Root, file: &str) -> Result<()> {
+/// What gltf 1.4.1 takes for granted but does not validate, found by the `gltf` and
+/// `glb` fuzz targets: gltf-json's validation indexes the accessors with a primitive's
+/// `POSITION` unchecked, and `Image::source` unwraps an image's `uri`, or its `mimeType`
+/// when it has a `bufferView`. Both were panics (caught, but an abort in a host built
+/// with `panic = "abort"`); they are errors here, before either runs.
+fn check_what_gltf_unwraps(root: &gltf::json::Root, file: &str) -> Result<()> {
     use gltf::json::mesh::Semantic;
     use gltf::json::validation::Checked;
+    for (i, image) in root.images.iter().enumerate() {
+        let problem = match (&image.uri, &image.buffer_view, &image.mime_type) {
+            (_, Some(_), None) => "has a bufferView but no mimeType",
+            (None, None, _) => "has neither a uri nor a bufferView",
+            _ => continue,
+        };
+        return Err(invalid(format!("{file}: image {i}"), problem));
+    }
     for (m, mesh) in root.meshes.iter().enumerate() {
         for (p, prim) in mesh.primitives.iter().enumerate() {
             let Some(i) = prim.attributes.get(&Checked::Valid(Semantic::Positions)) else {

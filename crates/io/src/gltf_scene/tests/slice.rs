@@ -129,3 +129,27 @@ fn crc32(bytes: &[u8]) -> u32 {
     }
     !c
 }
+
+/// Found by the `gltf` fuzz target: gltf's `Image::source` unwrapped a missing `uri`
+/// (or the `mimeType` of an image in a buffer view) and panicked.
+#[test]
+fn images_without_a_source_are_errors_not_panics() {
+    for (image, problem) in [
+        (json!({}), "has neither a uri nor a bufferView"),
+        (
+            json!({ "bufferView": 0 }),
+            "has a bufferView but no mimeType",
+        ),
+    ] {
+        let mut f = Fixture::new();
+        f.doc["images"] = json!([image]);
+        f.doc["textures"] = json!([{ "source": 0 }]);
+        f.doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = json!({ "index": 0 });
+        let path = f.write_embedded();
+        let bytes = std::fs::read(&path).unwrap();
+        let e = load_gltf_from_slice(&bytes, path.parent().unwrap(), false, "i.gltf")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(e, format!("i.gltf: image 0: {problem}"));
+    }
+}
