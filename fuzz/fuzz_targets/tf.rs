@@ -3,7 +3,8 @@
 //!
 //! Checks: a TF that parses validates and bakes to finite tables; its native JSON
 //! reads back as the same TF; parsing from a `serde_json::Value` (an inline TF of a
-//! scene) agrees with parsing the text.
+//! scene) agrees with parsing the text, except that a `Value` cannot see duplicate
+//! keys, which the text parser refuses.
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
@@ -25,6 +26,8 @@ fuzz_target!(|input: &[u8]| {
         match (&parsed, &inline) {
             (Ok(a), Ok(b)) => assert_eq!(a, b, "text and value agree"),
             (Err(_), Err(_)) => {}
+            // A `Value` keeps the last of duplicate keys; the text parser refuses them.
+            (Err(e), Ok(_)) if e.to_string().contains("duplicate field") => {}
             (a, b) => panic!("text {a:?} but value {b:?}"),
         }
     }

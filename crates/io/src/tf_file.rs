@@ -647,7 +647,10 @@ mod tests {
                 if let Ok(load) = &parsed {
                     prop_assert!(load.tf.validate().is_ok());
                 }
-                if let Ok(v) = serde_json::from_str::<Value>(&text) {
+                // A `Value` keeps the last of duplicate keys, which the text parser
+                // refuses (found by the `tf` fuzz target; both are fine).
+                let duplicate = matches!(&parsed, Err(e) if e.to_string().contains("duplicate"));
+                if let (Ok(v), false) = (serde_json::from_str::<Value>(&text), duplicate) {
                     prop_assert_eq!(tf_from_value(&v, "p.json").is_ok(), parsed.is_ok());
                 }
             }
