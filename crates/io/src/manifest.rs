@@ -227,7 +227,7 @@ pub fn load_volume_path(path: &Path) -> Result<LoadedVolume> {
             "is a glTF scene, not a volume description; load it with `mdwt_io::load_gltf_scene`",
         ));
     }
-    let text = std::fs::read_to_string(&file).map_err(|e| IoError::file(&file, e))?;
+    let text = crate::tf_file::read_json_text(&file, "a volume description")?;
     let base = file.parent().unwrap_or(Path::new("."));
     load_volume_json(&text, base, &file.display().to_string())
 }

@@ -47,8 +47,34 @@ pub fn tf_from_value(value: &Value, origin: &str) -> Result<TfLoad> {
 
 /// Reads and parses a TF file; messages name the file.
 pub fn load_tf(path: &Path) -> Result<TfLoad> {
-    let text = std::fs::read_to_string(path).map_err(|e| IoError::file(path, e))?;
+    let text = read_json_text(path, "a transfer function")?;
     parse_tf_json(&text, &path.display().to_string())
+}
+
+/// Largest TF or volume description read, in bytes. Real ones are kilobytes; the
+/// limit keeps a wrong path (`--tf /dev/zero`, a volume given as a TF) from reading
+/// without end.
+pub const MAX_JSON_BYTES: u64 = 16 << 20;
+
+/// The text of a small JSON file (`what` it should be, for the message), refused past
+/// [`MAX_JSON_BYTES`] instead of read to the end.
+pub(crate) fn read_json_text(path: &Path, what: &str) -> Result<String> {
+    use std::io::Read;
+    let file = std::fs::File::open(path).map_err(|e| IoError::file(path, e))?;
+    let mut text = String::new();
+    file.take(MAX_JSON_BYTES + 1)
+        .read_to_string(&mut text)
+        .map_err(|e| IoError::file(path, e))?;
+    if text.len() as u64 > MAX_JSON_BYTES {
+        return Err(IoError::Invalid {
+            origin: path.display().to_string(),
+            problem: format!(
+                "is larger than {} MiB, too large for {what}",
+                MAX_JSON_BYTES >> 20
+            ),
+        });
+    }
+    Ok(text)
 }
 
 /// The TF of a `--tf` argument: the file of that name if it exists, else a built-in
@@ -579,6 +605,19 @@ mod tests {
         assert_eq!(load_tf(&path).unwrap(), load);
         let e = load_tf(&dir.path().join("gone.json")).unwrap_err();
         assert!(matches!(e, IoError::File { .. }) && e.to_string().contains("gone.json"));
+        // A wrong path must not be read without end.
+        if Path::new("/dev/zero").exists() {
+            let msg = load_tf(Path::new("/dev/zero")).unwrap_err().to_string();
+            assert_eq!(
+                msg,
+                "/dev/zero: is larger than 16 MiB, too large for a transfer function"
+            );
+        }
+        std::fs::File::create(&path)
+            .unwrap()
+            .set_len(MAX_JSON_BYTES)
+            .unwrap();
+        assert!(matches!(load_tf(&path), Err(IoError::Json { .. })));
         std::fs::write(&path, "{").unwrap();
         let e = load_tf(&path).unwrap_err();
         assert!(
