@@ -64,9 +64,14 @@ fuzz_target!(|input: &[u8]| {
     let plain = !name.is_empty() && name.len() <= 200 && !name.contains(['/', '\0']);
     if plain && name != "." && name != ".." {
         let dir = mdwt_fuzz::fixture_dir().join("raw");
-        std::fs::create_dir_all(&dir).unwrap();
         let file = dir.join(name);
-        std::fs::write(&file, bytes).unwrap();
+        // A full disk is the machine's problem, not the parser's.
+        if std::fs::create_dir_all(&dir)
+            .and_then(|()| std::fs::write(&file, bytes))
+            .is_err()
+        {
+            return;
+        }
         let from_file = load_raw_channel(&file, &opts);
         std::fs::remove_file(&file).unwrap();
         match (&from_slice, &from_file) {

@@ -23,11 +23,15 @@ fuzz_target!(|input: &[u8]| {
     mdwt_fuzz::report("tf", &parsed);
     if let Ok(value) = serde_json::from_str::<serde_json::Value>(text) {
         let inline = tf_from_value(&value, "fuzz.json");
-        match (&parsed, &inline) {
+        if let Ok(a) = &parsed {
+            assert_eq!(Some(a), inline.as_ref().ok(), "text and value agree");
+        }
+        // A `Value` keeps the last of duplicate keys, where the text parser refuses
+        // them: compare the two on the value's own text, which has none.
+        let canonical = parse_tf_json(&value.to_string(), "fuzz.json");
+        match (&canonical, &inline) {
             (Ok(a), Ok(b)) => assert_eq!(a, b, "text and value agree"),
             (Err(_), Err(_)) => {}
-            // A `Value` keeps the last of duplicate keys; the text parser refuses them.
-            (Err(e), Ok(_)) if e.to_string().contains("duplicate field") => {}
             (a, b) => panic!("text {a:?} but value {b:?}"),
         }
     }

@@ -687,10 +687,11 @@ mod tests {
                     prop_assert!(load.tf.validate().is_ok());
                 }
                 // A `Value` keeps the last of duplicate keys, which the text parser
-                // refuses (found by the `tf` fuzz target; both are fine).
-                let duplicate = matches!(&parsed, Err(e) if e.to_string().contains("duplicate"));
-                if let (Ok(v), false) = (serde_json::from_str::<Value>(&text), duplicate) {
-                    prop_assert_eq!(tf_from_value(&v, "p.json").is_ok(), parsed.is_ok());
+                // refuses (found by the `tf` fuzz target): compare on the value's own
+                // text, which has none.
+                if let Ok(v) = serde_json::from_str::<Value>(&text) {
+                    let canonical = parse_tf_json(&v.to_string(), "p.json");
+                    prop_assert_eq!(tf_from_value(&v, "p.json").ok(), canonical.ok());
                 }
             }
         }
