@@ -16,16 +16,16 @@ use std::sync::OnceLock;
 /// Raw voxel files in the fixture directory, by name and contents.
 fn raw_fixtures() -> [(&'static str, VoxelData); 4] {
     [
-        ("a_2x2x2_uint8.raw", VoxelData::U8((0..8).collect())),
+        ("a_2x2x2_uint8.raw", VoxelData::from((0..8).collect::<Vec<u8>>())),
         (
             "b_2x2x2_float32.raw",
-            VoxelData::F32(vec![0.0, 0.5, 1.0, f32::NAN, 2.0, -1.0, 0.25, 3.0]),
+            VoxelData::from(vec![0.0f32, 0.5, 1.0, f32::NAN, 2.0, -1.0, 0.25, 3.0]),
         ),
         (
             "c_3x2x1_uint16.raw",
-            VoxelData::U16(vec![0, 9, 1000, 65535, 7, 7]),
+            VoxelData::from(vec![0u16, 9, 1000, 65535, 7, 7]),
         ),
-        ("plain.raw", VoxelData::I16((0..8).collect())),
+        ("plain.raw", VoxelData::from((0..8).collect::<Vec<i16>>())),
     ]
 }
 
@@ -188,21 +188,7 @@ pub fn check_scene(scene: &Scene) {
 
 /// The little-endian bytes of voxel values, as a raw file holds them.
 pub fn voxel_bytes(data: &VoxelData) -> Vec<u8> {
-    macro_rules! le {
-        ($v:expr) => {
-            $v.iter().flat_map(|x| x.to_le_bytes()).collect()
-        };
-    }
-    match data {
-        VoxelData::U8(v) => v.clone(),
-        VoxelData::I8(v) => le!(v),
-        VoxelData::U16(v) => le!(v),
-        VoxelData::I16(v) => le!(v),
-        VoxelData::U32(v) => le!(v),
-        VoxelData::I32(v) => le!(v),
-        VoxelData::F32(v) => le!(v),
-        VoxelData::F64(v) => le!(v),
-    }
+    data.to_le_bytes().into_owned()
 }
 
 /// `X,Y,Z` as dims, `None` unless exactly three whole numbers.

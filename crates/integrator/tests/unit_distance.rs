@@ -16,7 +16,7 @@ const LENGTH: f64 = 10.0;
 /// z axis through the box's centre.
 fn scene(transform: Affine3A, unit_distance: Option<f32>) -> Scene {
     let dims = UVec3::new(4, 4, 10);
-    let channel = Channel::new("c", dims, VoxelData::F32(vec![0.5; 160])).unwrap();
+    let channel = Channel::new("c", dims, VoxelData::F32(vec![0.5; 160].into())).unwrap();
     let volume = Arc::new(Volume::new(dims, Vec3::ONE, vec![Arc::new(channel)]).unwrap());
     let tf =
         TransferFunction::new(vec![[0.0, 1.0, 1.0, 1.0]], vec![[0.0, ALPHA]]).with_domain(0.0, 1.0);

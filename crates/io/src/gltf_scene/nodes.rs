@@ -183,7 +183,10 @@ impl Loader<'_> {
         self.scene.instances.push(VolumeInstance {
             volume,
             transfer_functions,
-            transform: *world,
+            // A file that places its own voxels (NIfTI sform, NRRD space directions,
+            // VTK origin) puts the volume into its own frame; the node places that
+            // frame in the scene. Raw files are placed by the identity.
+            transform: *world * loaded.transform,
             macrocell_size: loaded.macrocell_size,
             unit_distance: loaded.unit_distance,
         });
