@@ -211,12 +211,25 @@ fn data_path(path: &Path, name: &str) -> Result<PathBuf> {
 
 /// Loads an NRRD file (see the module docs).
 pub fn load(path: &Path) -> Result<VolumeFile> {
-    // Errors about a detached data file also name the header that points to it.
-    load_file(path).map_err(|e| crate::error::in_file(path, e))
+    load_input(InputFile::open(path)?)
 }
 
-fn load_file(path: &Path) -> Result<VolumeFile> {
-    let mut input = InputFile::open(path)?;
+/// Loads an NRRD file's bytes already in memory (`.nrrd`, or the `.nhdr` of detached
+/// data) as [`load`] loads the file `path`: `path` names the input in messages, and a
+/// `data file` is read from its folder (only from inside it, as for a file).
+pub fn load_from_bytes(path: &Path, bytes: Vec<u8>) -> Result<VolumeFile> {
+    load_input(InputFile::from_bytes(path, bytes))
+}
+
+fn load_input(input: InputFile) -> Result<VolumeFile> {
+    // Errors about a detached data file also name the header that points to it.
+    let path = input.path.clone();
+    load_file(input).map_err(|e| crate::error::in_file(&path, e))
+}
+
+fn load_file(mut input: InputFile) -> Result<VolumeFile> {
+    let path = input.path.clone();
+    let path = path.as_path();
     let head = input.prefix(MAX_HEADER)?;
     let h = parse_header(path, &head, input.len)?;
     let get = |k: &str| h.fields.get(k).map(String::as_str);

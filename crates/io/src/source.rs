@@ -293,3 +293,66 @@ pub fn payload_bytes(path: &Path, voxels: &[u64], size: usize) -> Result<u64> {
         })
 }
 
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn both(bytes: &[u8]) -> (tempfile::TempDir, InputFile, InputFile) {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("f.bin");
+        std::fs::write(&path, bytes).unwrap();
+        let file = InputFile::open(&path).unwrap();
+        let mem = InputFile::from_bytes(&path, bytes.to_vec());
+        (dir, file, mem)
+    }
+
+    proptest! {
+        /// Bytes in memory read as the same file does: prefixes, seeks (past the end
+        /// included), reads into a sink, planar channels (mapped or converted), a
+        /// second reader of its own.
+        #[test]
+        fn memory_reads_as_the_file(
+            bytes in proptest::collection::vec(any::<u8>(), 0..300),
+            n in 0usize..400,
+            at in 0u64..400,
+            count in 0usize..40,
+            big in any::<bool>(),
+        ) {
+            let (_dir, mut file, mut mem) = both(&bytes);
+            prop_assert_eq!(file.len, mem.len);
+            prop_assert_eq!(file.prefix(n).unwrap(), mem.prefix(n).unwrap());
+            let mut a = Vec::new();
+            let mut b = Vec::new();
+            file.seek(SeekFrom::Start(at)).unwrap();
+            mem.seek(SeekFrom::Start(at)).unwrap();
+            file.read_to_end(&mut a).unwrap();
+            mem.read_to_end(&mut b).unwrap();
+            prop_assert_eq!(&a, &b);
+            let map = mem.map().unwrap();
+            prop_assert_eq!(map.bytes(), &bytes[..]);
+            let endian = if big { Endian::Big } else { Endian::Little };
+            let planar = |f: &mut InputFile| {
+                f.planar_channels(ScalarType::U16, endian, at, count, 2)
+                    .map(|v| v.iter().map(|d| d.to_le_bytes().into_owned()).collect::<Vec<_>>())
+                    .map_err(|e| e.to_string())
+            };
+            prop_assert_eq!(planar(&mut file), planar(&mut mem));
+            let mut again = mem.reopen().unwrap();
+            let mut c = Vec::new();
+            again.read_to_end(&mut c).unwrap();
+            prop_assert_eq!(c, bytes);
+        }
+    }
+
+    #[test]
+    fn memory_refuses_seeks_before_the_start() {
+        let mut mem = InputFile::from_bytes(Path::new("m"), vec![1, 2, 3]);
+        assert_eq!(mem.seek(SeekFrom::End(-1)).unwrap(), 2);
+        assert!(mem.seek(SeekFrom::Current(-5)).is_err());
+        assert!(mem.seek(SeekFrom::End(-4)).is_err());
+        let mut b = [0u8; 4];
+        assert_eq!(mem.read(&mut b).unwrap(), 1);
+        assert_eq!(b[0], 3);
+    }
+}

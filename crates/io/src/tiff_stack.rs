@@ -47,7 +47,7 @@ struct PageKind {
     planar: bool,
 }
 
-fn page_kind(path: &Path, d: &mut Decoder<BufReader<std::fs::File>>) -> Result<PageKind> {
+fn page_kind(path: &Path, d: &mut Decoder<BufReader<InputFile>>) -> Result<PageKind> {
     let e = |e| tiff_error(path, e);
     let (width, height) = d.dimensions().map_err(e)?;
     let color = d.colortype().map_err(e)?;
@@ -117,7 +117,7 @@ fn imagej_value(desc: &str, key: &str) -> Option<String> {
         .map(|(_, v)| v.trim().to_string())
 }
 
-fn rational(d: &mut Decoder<BufReader<std::fs::File>>, tag: Tag) -> Option<f64> {
+fn rational(d: &mut Decoder<BufReader<InputFile>>, tag: Tag) -> Option<f64> {
     match d.find_tag(tag).ok()?? {
         tiff::decoder::ifd::Value::Rational(n, den) if den != 0 => Some(n as f64 / den as f64),
         v => v.into_f64().ok(),
@@ -126,11 +126,22 @@ fn rational(d: &mut Decoder<BufReader<std::fs::File>>, tag: Tag) -> Option<f64> 
 
 /// Loads a TIFF stack (see the module docs).
 pub fn load(path: &Path) -> Result<VolumeFile> {
-    let input = InputFile::open(path)?;
+    load_input(InputFile::open(path)?)
+}
+
+/// Loads a TIFF stack's bytes already in memory as [`load`] loads the file `path`
+/// (which names the input in messages).
+pub fn load_from_bytes(path: &Path, bytes: Vec<u8>) -> Result<VolumeFile> {
+    load_input(InputFile::from_bytes(path, bytes))
+}
+
+fn load_input(input: InputFile) -> Result<VolumeFile> {
+    let path = input.path.clone();
+    let path = path.as_path();
     let len = input.len;
-    let open = || -> Result<Decoder<BufReader<std::fs::File>>> {
-        let f = std::fs::File::open(path).map_err(|e| IoError::file(path, e))?;
-        Decoder::new(BufReader::new(f)).map_err(|e| tiff_error(path, e))
+    // Each pass decodes with a reader of its own.
+    let open = || -> Result<Decoder<BufReader<InputFile>>> {
+        Decoder::new(BufReader::new(input.reopen()?)).map_err(|e| tiff_error(path, e))
     };
     // Pass 1: every page's kind, before anything is allocated. Each page needs an IFD of
     // at least 18 bytes, so a file cannot honestly hold more pages than this.

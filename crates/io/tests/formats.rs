@@ -195,3 +195,49 @@ fn damaged_fixtures_are_errors_not_panics() {
     }
     assert!(loads > 1000, "{loads}");
 }
+
+/// Every fixture (the brain's included, `.nhdr`s with their detached data) loads from
+/// its bytes in memory exactly as from its file: the same channels, voxel bytes,
+/// placement, encoding and warnings.
+#[test]
+fn fixtures_load_from_bytes_as_from_files() {
+    use mdwt_io::volume_file::VolumeFormat;
+    use mdwt_io::{nifti, nrrd, tiff_stack, vtk};
+    let all = expected();
+    for f in all["fixtures"].as_array().unwrap() {
+        let file = f["file"].as_str().unwrap();
+        let path = data_dir().join(file);
+        let from_file = load(file);
+        let bytes = std::fs::read(&path).unwrap();
+        let from_bytes = match from_file.format {
+            VolumeFormat::Nifti1 | VolumeFormat::Nifti2 => nifti::load_from_bytes(&path, bytes),
+            VolumeFormat::Nrrd => nrrd::load_from_bytes(&path, bytes),
+            VolumeFormat::VtkXml => vtk::xml::load_from_bytes(&path, bytes),
+            VolumeFormat::VtkLegacy => vtk::legacy::load_from_bytes(&path, bytes),
+            VolumeFormat::Tiff => tiff_stack::load_from_bytes(&path, bytes),
+            VolumeFormat::Raw => continue,
+        }
+        .unwrap_or_else(|e| panic!("{file} from bytes: {e}"));
+        let (a, b) = (&from_bytes, &from_file);
+        assert_eq!(
+            (&a.path, a.format, &a.encoding, &a.units, &a.warnings),
+            (&b.path, b.format, &b.encoding, &b.units, &b.warnings),
+            "{file}"
+        );
+        assert_eq!(a.channels.len(), b.channels.len(), "{file}");
+        for (x, y) in a.channels.iter().zip(&b.channels) {
+            assert_eq!((&x.array, x.component), (&y.array, y.component), "{file}");
+            assert_eq!(x.placement, y.placement, "{file}");
+            assert_eq!(x.channel.dims(), y.channel.dims(), "{file}");
+            assert_eq!(
+                x.channel.data().to_le_bytes(),
+                y.channel.data().to_le_bytes(),
+                "{file}: `{}`",
+                x.array
+            );
+        }
+    }
+    // Errors name the path the bytes stand for, as the file's do.
+    let e = nifti::load_from_bytes(Path::new("mem/x.nii"), vec![0; 10]).unwrap_err();
+    assert!(e.to_string().starts_with("mem/x.nii: "), "{e}");
+}

@@ -547,7 +547,18 @@ fn read_base64(
 
 /// Loads a `.vti` file (see [the module](super)).
 pub fn load(path: &Path) -> Result<VolumeFile> {
-    let mut input = InputFile::open(path)?;
+    load_input(InputFile::open(path)?)
+}
+
+/// Loads a `.vti` file's bytes already in memory as [`load`] loads the file `path`
+/// (which names the input in messages).
+pub fn load_from_bytes(path: &Path, bytes: Vec<u8>) -> Result<VolumeFile> {
+    load_input(InputFile::from_bytes(path, bytes))
+}
+
+fn load_input(mut input: InputFile) -> Result<VolumeFile> {
+    let path = input.path.clone();
+    let path = path.as_path();
     let map = input.map()?;
     let bytes = map.bytes();
     // The XML ends where the appended binary starts.
