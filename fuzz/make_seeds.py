@@ -3,18 +3,26 @@
 each kind, shrunk from the repository's examples (examples/brain, examples/scenes) to
 the fixture files the fuzz targets provide (fuzz/src/lib.rs: a_2x2x2_uint8.raw,
 b_2x2x2_float32.raw, c_3x2x1_uint16.raw, plain.raw, t.json, pv.json, tex.png,
-buf.bin, the quad of triangle_scene below). Run it from anywhere; it replaces the seeds it writes and nothing else.
+buf.bin, d.raw.gz, the quad of triangle_scene below). Run it from anywhere; it replaces the seeds it writes and nothing else.
+
+The volume-format targets (nifti, nrrd, vtk, vti, tiff) start from the reference
+writers' fixtures of tests/data/formats/ (5 x 4 x 3 voxels, every type, byte order,
+encoding and compression the readers take; see scripts/make_format_fixtures.py),
+copied as they are, plus a few made here from them: NIfTI pairs, NRRDs whose detached
+data are fixture files, a tiny VTK XML file.
 
 Seeds are inputs, not tests: the fuzzer mutates them, so each is short and covers one
 feature (a data: buffer, a texture, a sparse accessor, a spot light, ...)."""
 
 import base64
+import gzip
 import json
 import pathlib
 import struct
 import zlib
 
 CORPUS = pathlib.Path(__file__).resolve().parent / "corpus"
+FORMATS = CORPUS.parent.parent / "tests" / "data" / "formats"
 
 
 def write(target, name, data):
@@ -223,3 +231,55 @@ for name, text in [("vec3", "1,2.5,-3"), ("light", "-1,-1,-1,2"), ("light3", " 0
                    ("camera", "0,0,5,0,0,0,0,1,0,40"), ("dims", "99,117,95"),
                    ("exposure", "-1.5"), ("auto", "AUTO"), ("type", "double64"), ("exp", "1e-3")]:
     write("cli_values", name, text)
+
+
+# --- volume formats: the reference writers' fixtures, and a few made from them ------------
+for target, folder, pattern in [("nifti", "nifti", "*"), ("nrrd", "nrrd", "*.nrrd"),
+                                ("vtk", "vtk", "*.vtk"), ("vti", "vtk", "*.vti"),
+                                ("tiff", "tiff", "*.tif")]:
+    for f in sorted((FORMATS / folder).glob(pattern)):
+        # libFuzzer's -max_len (scripts/fuzz.sh) is 8192.
+        assert f.stat().st_size <= 8192, f
+        write(target, f.name, f.read_bytes())
+
+# A NIfTI pair: the target writes the bytes after the header as the `.img` beside it.
+def nifti_pair(name, v2):
+    b = bytearray((FORMATS / "nifti" / name).read_bytes())
+    if v2:
+        b[4:8] = b"ni2\0"
+        old = struct.unpack_from("<q", b, 168)[0]
+        struct.pack_into("<q", b, 168, old - 540)
+    else:
+        b[344:348] = b"ni1\0"
+        old = struct.unpack_from("<f", b, 108)[0]
+        struct.pack_into("<f", b, 108, old - 348)
+    return bytes(b)
+write("nifti", "pair_n1_uint8.hdr", nifti_pair("n1_uint8.nii", False))
+write("nifti", "pair_n2_uint16.hdr", nifti_pair("n2_uint16.nii", True))
+# gzip of a NIfTI-2, big-endian float64 is among the fixtures; one of NIfTI-1 int16 too.
+write("nifti", "n1_int16_be.nii.gz", gzip.compress((FORMATS / "nifti" / "n1_int16_be.nii").read_bytes(), mtime=0))
+
+# NRRDs with detached data: fixture files (raw, gzip) and the input itself.
+NHDR = "NRRD0004\ntype: {t}\ndimension: 3\nsizes: {s}\nendian: little\nencoding: {e}\n{extra}"
+write("nrrd", "detached_raw.nhdr", NHDR.format(t="uint16", s="3 2 1", e="raw",
+      extra="spacings: 0.5 1 2\ndata file: c_3x2x1_uint16.raw\n"))
+write("nrrd", "detached_gzip.nhdr", NHDR.format(t="uint8", s="2 2 2", e="gzip",
+      extra="space: left-posterior-superior\nspace directions: (1,0,0) (0,2,0) (0,0,3)\n"
+            "space origin: (1,2,3)\ndata file: d.raw.gz\n"))
+write("nrrd", "self_byte_skip.nhdr", NHDR.format(t="int16", s="2 2 1", e="raw",
+      extra="data file: fuzz.nrrd\nbyte skip: -1\n\n").encode() + struct.pack("<4h", -5, 0, 5, 300))
+write("nrrd", "line_skip_hex.nrrd", NHDR.format(t="uint8", s="2 2 1", e="hex",
+      extra="line skip: 1\n\nskipped line\n00 ff 10 7f\n"))
+write("nrrd", "vector_kinds.nrrd",
+      "NRRD0004\ntype: float\ndimension: 4\nsizes: 2 2 1 1\nkinds: vector domain domain domain\n"
+      "encoding: ascii\n\n0 1 2 3.5\n")
+
+# A tiny VTK XML file: one ascii point array and one base64 cell array.
+write("vti", "tiny_ascii_binary.vti",
+      '<?xml version="1.0"?>\n<VTKFile type="ImageData" version="1.0" byte_order="LittleEndian" '
+      'header_type="UInt32">\n<ImageData WholeExtent="0 1 0 1 0 1" Origin="0 0 0" Spacing="1 2 3">\n'
+      '<Piece Extent="0 1 0 1 0 1">\n<PointData Scalars="p">\n'
+      '<DataArray type="Float32" Name="p" format="ascii">0 1 2 3 4 5 6 7</DataArray>\n'
+      '</PointData>\n<CellData>\n<DataArray type="UInt8" Name="c" format="binary">'
+      + base64.b64encode(struct.pack("<I", 1) + b"\x2a").decode()
+      + '</DataArray>\n</CellData>\n</Piece>\n</ImageData>\n</VTKFile>\n')

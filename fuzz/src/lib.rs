@@ -10,13 +10,17 @@
 use glam::UVec3;
 use mdwt_core::tf::BakedTf;
 use mdwt_core::{Channel, Scene, TransferFunction, Volume, VoxelData};
+use mdwt_io::volume_file::{VolumeFile, volume_from_files};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 /// Raw voxel files in the fixture directory, by name and contents.
 fn raw_fixtures() -> [(&'static str, VoxelData); 4] {
     [
-        ("a_2x2x2_uint8.raw", VoxelData::from((0..8).collect::<Vec<u8>>())),
+        (
+            "a_2x2x2_uint8.raw",
+            VoxelData::from((0..8).collect::<Vec<u8>>()),
+        ),
         (
             "b_2x2x2_float32.raw",
             VoxelData::from(vec![0.0f32, 0.5, 1.0, f32::NAN, 2.0, -1.0, 0.25, 3.0]),
@@ -40,7 +44,9 @@ pub const PARAVIEW_FIXTURE: &str = r#"[{"Name": "pv", "ColorSpace": "Lab",
 /// The directory of fixture files, made once per process in the system temporary
 /// directory: `a_2x2x2_uint8.raw`, `b_2x2x2_float32.raw`, `c_3x2x1_uint16.raw`,
 /// `plain.raw` (16 bytes, no layout in the name), `t.json` (native TF), `pv.json`
-/// (ParaView export), `tex.png` (2×2 RGBA) and `buf.bin` ([`quad_buffer`]).
+/// (ParaView export), `tex.png` (2×2 RGBA), `buf.bin` ([`quad_buffer`]) and `d.raw.gz`
+/// (the bytes 0 to 7, gzipped: an NRRD's detached gzip data). The format targets add
+/// their own input there (`fuzz.nii`, `fuzz.img`, `fuzz.nrrd`, …, see [`load_both`]).
 pub fn fixture_dir() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
     DIR.get_or_init(|| {
@@ -53,8 +59,18 @@ pub fn fixture_dir() -> &'static Path {
         std::fs::write(dir.join("pv.json"), PARAVIEW_FIXTURE).expect("ParaView fixture");
         std::fs::write(dir.join("tex.png"), png_2x2()).expect("texture fixture");
         std::fs::write(dir.join("buf.bin"), quad_buffer()).expect("buffer fixture");
+        std::fs::write(dir.join("d.raw.gz"), gzip(&[0, 1, 2, 3, 4, 5, 6, 7]))
+            .expect("gzip fixture");
         dir
     })
+}
+
+/// `bytes` as a gzip stream.
+pub fn gzip(bytes: &[u8]) -> Vec<u8> {
+    use std::io::Write;
+    let mut e = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
+    e.write_all(bytes).expect("gzip into memory");
+    e.finish().expect("gzip into memory")
 }
 
 /// A 2×2 RGBA PNG.
@@ -207,5 +223,102 @@ pub fn report<T, E: std::fmt::Display>(what: &str, result: &Result<T, E>) {
             Ok(_) => eprintln!("{what}: ok"),
             Err(e) => eprintln!("{what}: error: {e}"),
         }
+    }
+}
+
+/// A reader of one volume format: its from-bytes entry point and its path version.
+pub struct Reader {
+    /// `load_from_bytes(path, bytes)`.
+    pub from_bytes: fn(&Path, Vec<u8>) -> mdwt_io::Result<VolumeFile>,
+    /// `load(path)`.
+    pub from_path: fn(&Path) -> mdwt_io::Result<VolumeFile>,
+}
+
+/// Loads `input` with `reader` twice: from memory, standing for the file `name` of the
+/// fixture directory, and from that very file, written there first (so a header's
+/// detached data file, read from beside it, is the same for both). The two must agree
+/// exactly, error messages included: the from-bytes entry point is the path version's
+/// code. Returns the in-memory result, already held to [`check_volume_file`].
+pub fn load_both(reader: &Reader, name: &str, input: &[u8]) -> mdwt_io::Result<VolumeFile> {
+    let path = fixture_dir().join(name);
+    // A full disk is the machine's problem, not the parser's: then only memory. (An
+    // NRRD may name itself as its data file: the file is written before either load.)
+    let written = std::fs::write(&path, input).is_ok();
+    if !written {
+        let _ = std::fs::remove_file(&path);
+    }
+    let from_bytes = (reader.from_bytes)(&path, input.to_vec());
+    report(name, &from_bytes);
+    if written {
+        let from_file = (reader.from_path)(&path);
+        match (&from_bytes, &from_file) {
+            (Ok(a), Ok(b)) => assert_same_file(a, b),
+            (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string()),
+            (a, b) => panic!("bytes gave {a:?} but the file {b:?}"),
+        }
+    }
+    if let Ok(f) = &from_bytes {
+        check_volume_file(f);
+    }
+    from_bytes
+}
+
+/// Two loads of the same bytes: the same channels (names, types, dims, voxel bytes,
+/// placement), encoding, units and warnings.
+fn assert_same_file(a: &VolumeFile, b: &VolumeFile) {
+    assert_eq!(a.format, b.format);
+    assert_eq!(a.encoding, b.encoding);
+    assert_eq!(a.units, b.units);
+    assert_eq!(a.warnings, b.warnings);
+    assert_eq!(a.channels.len(), b.channels.len());
+    for (x, y) in a.channels.iter().zip(&b.channels) {
+        assert_eq!(
+            (&x.array, x.component, x.components, &x.stored_type),
+            (&y.array, y.component, y.components, &y.stored_type)
+        );
+        assert_eq!(x.placement, y.placement);
+        assert_eq!(x.channel.name(), y.channel.name());
+        assert_eq!(x.channel.dims(), y.channel.dims());
+        // Bytes, not values: NaN voxels compare unequal to themselves.
+        assert_eq!(
+            x.channel.data().to_le_bytes(),
+            y.channel.data().to_le_bytes()
+        );
+    }
+}
+
+/// A loaded volume file: at least one channel, each consistent ([`check_channel`]),
+/// with a component index below its count and a placement that is finite, of positive
+/// spacing and an invertible transform; every channel on its own is a volume that
+/// `mdwt` can render (as `--volume FILE --array NAME` assembles it), and so are all of
+/// them where they share a grid.
+pub fn check_volume_file(f: &VolumeFile) {
+    assert!(!f.channels.is_empty(), "a loaded file has channels");
+    for c in &f.channels {
+        check_channel(&c.channel);
+        assert!(c.components >= 1 && c.component < c.components);
+        let p = &c.placement;
+        assert!(
+            p.spacing.is_finite() && p.spacing.min_element() > 0.0,
+            "spacing {}",
+            p.spacing
+        );
+        let t = p.local_to_world();
+        let det = t.matrix3.determinant();
+        assert!(det.is_finite() && det != 0.0, "transform det {det}");
+        assert!(t.translation.is_finite(), "translation {}", t.translation);
+        let one = volume_from_files(&[(f, vec![c])], None).expect("one channel is a volume");
+        check_volume(&one.volume);
+        assert_eq!(one.volume.dims(), c.channel.dims());
+    }
+    let all = f.select(None, None).expect("every channel is selectable");
+    let shared = all
+        .iter()
+        .all(|c| c.channel.dims() == all[0].channel.dims());
+    let joined = volume_from_files(&[(f, all)], None);
+    assert_eq!(joined.is_ok(), shared, "{:?}", joined.err());
+    if let Ok(v) = joined {
+        check_volume(&v.volume);
+        assert_eq!(v.volume.num_channels(), f.channels.len());
     }
 }
