@@ -436,7 +436,20 @@ fn load_file(mut input: InputFile) -> Result<VolumeFile> {
             )
         });
     let out_type = scale.map_or(src.out_type(), |(_, t)| t);
-    let out_bytes = payload / src.size() as u64 * out_type.size() as u64;
+    // Scaling widens (uint8 to float32 is 4 times the bytes): a payload that fits in u64
+    // may not once converted.
+    let values = payload / src.size() as u64;
+    let out_bytes = values
+        .checked_mul(out_type.size() as u64)
+        .ok_or_else(|| {
+            bad(
+                path,
+                format!(
+                    "{values} values as {} exceed what this machine can address",
+                    out_type.name()
+                ),
+            )
+        })?;
     if !(h.vox_offset.is_finite() && h.vox_offset >= 0.0 && h.vox_offset < 9.0e18) {
         return Err(bad(
             path,
@@ -646,5 +659,34 @@ fn read_plain(
             let path = input.path.clone();
             sink.finish().map_err(|e| decode_error(&path, e))
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fixture(name: &str) -> Vec<u8> {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/formats/nifti");
+        std::fs::read(dir.join(name)).unwrap()
+    }
+
+    /// A scaled uint16 NIfTI-2 of 2^31 x 2^31 x 1 voxels: 2^63 bytes stored fit in u64,
+    /// but 2^64 bytes as float32 do not (found by the nifti fuzz target: an overflow
+    /// panic computing the converted size).
+    #[test]
+    fn a_size_that_overflows_once_scaled_is_an_error() {
+        let mut b = fixture("n2_uint16.nii");
+        assert_eq!(i16::from_le_bytes([b[12], b[13]]), 512, "uint16");
+        for (i, d) in [3i64, 1 << 31, 1 << 31, 1].iter().enumerate() {
+            b[16 + 8 * i..24 + 8 * i].copy_from_slice(&d.to_le_bytes());
+        }
+        b[176..184].copy_from_slice(&2.0f64.to_le_bytes());
+        let e = load_from_bytes(Path::new("big.nii"), b).unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            msg.starts_with("big.nii: ") && msg.contains("exceed what this machine can address"),
+            "{msg}"
+        );
     }
 }
