@@ -234,16 +234,16 @@ impl Seek for InputFile {
             Backing::File(f) => f.seek(to),
             Backing::Memory { pos, .. } => {
                 // As a file does: any position at or past the end reads nothing; before
-                // the start is an error.
+                // the start, or past what a file offset (an `i64`) holds, is an error.
                 let new = match to {
                     SeekFrom::Start(n) => Some(n),
                     SeekFrom::End(d) => self.len.checked_add_signed(d),
                     SeekFrom::Current(d) => pos.checked_add_signed(d),
                 };
-                let new = new.ok_or_else(|| {
+                let new = new.filter(|&n| i64::try_from(n).is_ok()).ok_or_else(|| {
                     std::io::Error::new(
                         std::io::ErrorKind::InvalidInput,
-                        "seek before the start of the data",
+                        "seek before the start of the data or past 2^63 bytes",
                     )
                 })?;
                 *pos = new;
@@ -354,5 +354,26 @@ mod tests {
         let mut b = [0u8; 4];
         assert_eq!(mem.read(&mut b).unwrap(), 1);
         assert_eq!(b[0], 3);
+    }
+
+    /// A file refuses offsets past `i64::MAX` (EINVAL); so do bytes in memory, which
+    /// accepted them (a TIFF whose strip offset is 2^64 - 8 failed with another message
+    /// than its file; found by the tiff fuzz target comparing the two).
+    #[test]
+    fn memory_refuses_seeks_a_file_refuses() {
+        let (_dir, mut file, mut mem) = both(&[1, 2, 3]);
+        for to in [
+            SeekFrom::Start(u64::MAX - 7),
+            SeekFrom::Start(1 << 63),
+            SeekFrom::Current(i64::MIN),
+        ] {
+            assert!(file.seek(to).is_err(), "{to:?}");
+            assert!(mem.seek(to).is_err(), "{to:?}");
+        }
+        // (How far a file may seek below that is the file system's limit; in memory
+        // every position up to 2^63 - 1 may be sought and reads nothing.)
+        assert_eq!(file.seek(SeekFrom::Start(10)).unwrap(), 10);
+        assert_eq!(mem.seek(SeekFrom::Start(10)).unwrap(), 10);
+        assert_eq!(mem.seek(SeekFrom::Start(i64::MAX as u64)).unwrap(), i64::MAX as u64);
     }
 }
