@@ -237,8 +237,8 @@ pub struct Reader {
 /// Loads `input` with `reader` twice: from memory, standing for the file `name` of the
 /// fixture directory, and from that very file, written there first (so a header's
 /// detached data file, read from beside it, is the same for both). The two must agree
-/// exactly, error messages included: the from-bytes entry point is the path version's
-/// code. Returns the in-memory result, already held to [`check_volume_file`].
+/// exactly, error messages included (but for the file's operating-system errors): the
+/// from-bytes entry point is the path version's code. Returns the in-memory result, already held to [`check_volume_file`].
 pub fn load_both(reader: &Reader, name: &str, input: &[u8]) -> mdwt_io::Result<VolumeFile> {
     let path = fixture_dir().join(name);
     // A full disk is the machine's problem, not the parser's: then only memory. (An
@@ -253,6 +253,9 @@ pub fn load_both(reader: &Reader, name: &str, input: &[u8]) -> mdwt_io::Result<V
         let from_file = (reader.from_path)(&path);
         match (&from_bytes, &from_file) {
             (Ok(a), Ok(b)) => assert_same_file(a, b),
+            // An operating system error has no counterpart in memory (where the same
+            // refusal has its own words); every other message is the same.
+            (Err(_), Err(b)) if b.to_string().contains("(os error ") => {}
             (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string()),
             (a, b) => panic!("bytes gave {a:?} but the file {b:?}"),
         }
