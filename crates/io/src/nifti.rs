@@ -439,17 +439,15 @@ fn load_file(mut input: InputFile) -> Result<VolumeFile> {
     // Scaling widens (uint8 to float32 is 4 times the bytes): a payload that fits in u64
     // may not once converted.
     let values = payload / src.size() as u64;
-    let out_bytes = values
-        .checked_mul(out_type.size() as u64)
-        .ok_or_else(|| {
-            bad(
-                path,
-                format!(
-                    "{values} values as {} exceed what this machine can address",
-                    out_type.name()
-                ),
-            )
-        })?;
+    let out_bytes = values.checked_mul(out_type.size() as u64).ok_or_else(|| {
+        bad(
+            path,
+            format!(
+                "{values} values as {} exceed what this machine can address",
+                out_type.name()
+            ),
+        )
+    })?;
     if !(h.vox_offset.is_finite() && h.vox_offset >= 0.0 && h.vox_offset < 9.0e18) {
         return Err(bad(
             path,

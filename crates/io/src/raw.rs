@@ -138,7 +138,10 @@ fn load_with_layout(path: &Path, layout: RawLayout) -> Result<Channel> {
 /// suffix, as [`channel_name`] takes it), and `bytes` must be exactly what `layout`
 /// needs.
 pub fn load_raw_from_slice(bytes: &[u8], layout: RawLayout, origin: &str) -> Result<Channel> {
-    load_input(InputFile::from_bytes(Path::new(origin), bytes.to_vec()), layout)
+    load_input(
+        InputFile::from_bytes(Path::new(origin), bytes.to_vec()),
+        layout,
+    )
 }
 
 fn load_input(mut file: InputFile, layout: RawLayout) -> Result<Channel> {

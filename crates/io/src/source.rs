@@ -374,6 +374,9 @@ mod tests {
         // every position up to 2^63 - 1 may be sought and reads nothing.)
         assert_eq!(file.seek(SeekFrom::Start(10)).unwrap(), 10);
         assert_eq!(mem.seek(SeekFrom::Start(10)).unwrap(), 10);
-        assert_eq!(mem.seek(SeekFrom::Start(i64::MAX as u64)).unwrap(), i64::MAX as u64);
+        assert_eq!(
+            mem.seek(SeekFrom::Start(i64::MAX as u64)).unwrap(),
+            i64::MAX as u64
+        );
     }
 }
