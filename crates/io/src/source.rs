@@ -357,8 +357,9 @@ mod tests {
     }
 
     /// A file refuses offsets past `i64::MAX` (EINVAL); so do bytes in memory, which
-    /// accepted them (a TIFF whose strip offset is 2^64 - 8 failed with another message
-    /// than its file; found by the tiff fuzz target comparing the two).
+    /// accepted them (noticed while reading a tiff fuzz finding that compared the two:
+    /// a first page at 256 TiB, which the file system refuses to seek to while memory
+    /// seeks there and reads nothing; both are errors, in other words).
     #[test]
     fn memory_refuses_seeks_a_file_refuses() {
         let (_dir, mut file, mut mem) = both(&[1, 2, 3]);
