@@ -279,3 +279,40 @@ fn pixels_read_into_caller_buffers() {
     ));
     assert!(r.display_into(&mut [0; 5], &mut rgba).is_err());
 }
+
+#[test]
+fn a_preview_shows_one_sample_per_block_and_leaves_the_accumulation() {
+    let big = RenderSettings {
+        width: 23,
+        height: 17,
+        ..settings()
+    };
+    let mut r = Renderer::new(&scene(), big).unwrap();
+    r.render_pass(3);
+    let image = r.image();
+    let n = 23 * 17;
+    let mut words = vec![0u32; n];
+    // Block 1 is the picture after one sample: that of a fresh one-sample render.
+    r.preview_into(1, &mut words).unwrap();
+    let mut one = Renderer::new(&scene(), r.settings().clone()).unwrap();
+    one.render_pass(1);
+    let (mut want, mut scratch) = (vec![0u32; n], vec![0.0; 4 * n]);
+    one.display_into(&mut want, &mut scratch).unwrap();
+    assert_eq!(words, want);
+    // Block 4: each block shows its centre pixel's first sample (edge blocks are
+    // clipped, their centre clamped into the image).
+    r.preview_into(4, &mut words).unwrap();
+    for y in 0..17usize {
+        for x in 0..23usize {
+            let cy = ((y / 4) * 4 + 2).min(16);
+            let cx = ((x / 4) * 4 + 2).min(22);
+            assert_eq!(words[y * 23 + x], want[cy * 23 + cx], "({x}, {y})");
+        }
+    }
+    // Absurd blocks are one block; the accumulation is untouched.
+    r.preview_into(u32::MAX, &mut words).unwrap();
+    assert!(words.iter().all(|&w| w == words[0]));
+    assert_eq!(r.samples_done(), 3);
+    assert_eq!(r.image(), image);
+    assert!(r.preview_into(2, &mut [0; 4]).is_err());
+}

@@ -7,6 +7,7 @@
 //! macrocell ranges; nothing else rebuilds anything) and restarting the accumulation.
 
 mod accumulate;
+mod preview;
 mod sample;
 mod setup;
 
