@@ -25,6 +25,9 @@ pub enum Command {
     Info(InfoArgs),
     /// Run the experiments of BENCHMARKS.md.
     Bench(BenchArgs),
+    /// Open an interactive window that refines the picture progressively (press h
+    /// in it for the controls).
+    View(ViewerArgs),
 }
 
 /// The inputs that describe one volume on the command line.
@@ -152,6 +155,26 @@ pub struct RenderArgs {
     /// No progress bar, no summary line.
     #[arg(long, short)]
     pub quiet: bool,
+}
+
+/// `mdwt view`: what `render` takes, but for the output files.
+#[derive(Args, Debug)]
+// The viewer keeps refining to far more samples than a still's default takes.
+#[command(mut_arg("spp", |a| a
+    .default_value("1024")
+    .help("Samples per pixel at which refinement pauses (until the view changes)")))]
+pub struct ViewerArgs {
+    #[command(flatten)]
+    pub volume: VolumeArgs,
+    #[command(flatten)]
+    pub view: ViewArgs,
+    /// Method at start (m cycles them): ndda, 1dda, 1dda-clocks, cumulative, blend-max, blend-mix, rm-density, rm-max, rm-mix.
+    #[arg(long, default_value = "1dda")]
+    pub method: String,
+    /// The time each progressive pass aims at, in milliseconds: the viewer takes as
+    /// many samples per pass as fit.
+    #[arg(long = "pass-ms", value_name = "MS", default_value_t = 30, value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    pub pass_ms: u32,
 }
 
 #[derive(Args, Debug)]

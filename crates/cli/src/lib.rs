@@ -10,6 +10,7 @@ mod input;
 mod progress;
 mod render_cmd;
 mod setup;
+mod view;
 
 use std::ffi::OsString;
 use std::process::ExitCode;
@@ -47,6 +48,7 @@ where
         args::Command::Render(a) => render_cmd::run(a),
         args::Command::Info(a) => info_cmd::run(a),
         args::Command::Bench(a) => bench_cmd::run(a),
+        args::Command::View(a) => view::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
