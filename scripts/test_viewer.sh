@@ -1,0 +1,300 @@
+#!/usr/bin/env bash
+# The viewer's window, tested for real under Xvfb (SPEC section 8, issue 11):
+# `mdwt view examples/brain --width 512 --height 512` opens a window whose title counts
+# samples per pixel up while idle; a left drag (xdotool) restarts the count and changes
+# the picture on screen (two `xwd` screenshots of the window differ); `s` and `S` write
+# a PNG and an EXR; `c` prints a --camera line that `mdwt render` accepts; `h` prints
+# the help; Escape quits with status 0.
+#
+# It also prints what it measured (samples per pixel 6 s after the first frame, the
+# time from each xdotool motion to the first presented frame of the new view) from the
+# viewer's event log (MDWT_VIEW_LOG); those figures are reported, never asserted.
+#
+# Non-interactive: installs xvfb, xdotool, x11-apps and the X libraries winit loads
+# with apt-get if any is missing, starts its own Xvfb on a free display, and stops
+# every process it started on any exit. Exit status 0 only if every check passed.
+#
+# Environment: MDWT=path/to/mdwt (default: `cargo build --release -p mdwt-cli`),
+# VIEWER_ARTIFACTS=dir (keep the screenshots, as PNG, and the logs there),
+# VIEWER_ARGS="..." (what to view instead of `examples/brain --width 512 --height
+# 512`, with absolute paths: the same checks and figures for any input).
+set -euo pipefail
+
+repo=$(cd "$(dirname "$0")/.." && pwd)
+fail() {
+    echo "test_viewer: FAIL: $*" >&2
+    exit 1
+}
+note() { echo "test_viewer: $*"; }
+
+# --- packages --------------------------------------------------------------------
+# winit opens these with dlopen at run time (seen with LD_DEBUG=libs): libX11,
+# libX11-xcb, libXcursor, libXi, libXrandr, libxkbcommon(-x11) and libxcb.
+packages=(xvfb xdotool x11-apps libx11-6 libx11-xcb1 libxcursor1 libxrandr2 libxi6
+    libxkbcommon-x11-0 libxcb1)
+missing=()
+for p in "${packages[@]}"; do
+    dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+    note "installing ${missing[*]}"
+    sudo=""
+    [ "$(id -u)" -ne 0 ] && sudo="sudo"
+    export DEBIAN_FRONTEND=noninteractive
+    $sudo apt-get update -qq >/dev/null || fail "apt-get update failed"
+    $sudo apt-get install -y -qq "${missing[@]}" >/dev/null || fail "apt-get install ${missing[*]} failed"
+fi
+for c in Xvfb xdotool xwd python3; do
+    command -v "$c" >/dev/null || fail "$c not found"
+done
+
+# --- the program -----------------------------------------------------------------
+if [ -z "${MDWT:-}" ]; then
+    note "building mdwt (release)"
+    (cd "$repo" && cargo build --release -q -p mdwt-cli) || fail "cargo build failed"
+    MDWT="${CARGO_TARGET_DIR:-$repo/target}/release/mdwt"
+fi
+[ -x "$MDWT" ] || fail "$MDWT is not an executable"
+
+# --- processes and cleanup ---------------------------------------------------------
+work=$(mktemp -d)
+xvfb_pid=""
+viewer_pid=""
+cleanup() {
+    status=$?
+    if [ -n "$viewer_pid" ] && kill -0 "$viewer_pid" 2>/dev/null; then
+        kill "$viewer_pid" 2>/dev/null || true
+        wait "$viewer_pid" 2>/dev/null || true
+    fi
+    if [ -n "$xvfb_pid" ] && kill -0 "$xvfb_pid" 2>/dev/null; then
+        kill "$xvfb_pid" 2>/dev/null || true
+        wait "$xvfb_pid" 2>/dev/null || true
+    fi
+    if [ $status -ne 0 ]; then
+        for f in stderr stdout; do
+            [ -s "$work/viewer.$f" ] && { echo "--- viewer $f:" >&2; tail -n 30 "$work/viewer.$f" >&2; }
+        done
+        [ -s "$work/view.log" ] && { echo "--- viewer log (last lines):" >&2; grep -v motion "$work/view.log" | tail -n 15 >&2; }
+    fi
+    if [ -n "${VIEWER_ARTIFACTS:-}" ]; then
+        mkdir -p "$VIEWER_ARTIFACTS"
+        cp "$work"/*.png "$work"/*.log "$work"/viewer.* "$VIEWER_ARTIFACTS"/ 2>/dev/null || true
+    fi
+    rm -rf "$work"
+    exit $status
+}
+trap cleanup EXIT
+trap 'exit 130' INT TERM
+
+# --- Xvfb on a free display --------------------------------------------------------
+display=""
+for n in $(seq 90 199); do
+    if [ ! -e "/tmp/.X11-unix/X$n" ] && [ ! -e "/tmp/.X$n-lock" ]; then
+        display=":$n"
+        break
+    fi
+done
+[ -n "$display" ] || fail "no free X display between :90 and :199"
+Xvfb "$display" -screen 0 800x600x24 -nolisten tcp >"$work/xvfb.log" 2>&1 &
+xvfb_pid=$!
+export DISPLAY=$display
+for _ in $(seq 1 100); do
+    xdotool getdisplaygeometry >/dev/null 2>&1 && break
+    kill -0 "$xvfb_pid" 2>/dev/null || fail "Xvfb $display did not start: $(cat "$work/xvfb.log")"
+    sleep 0.1
+done
+xdotool getdisplaygeometry >/dev/null 2>&1 || fail "Xvfb $display does not answer"
+
+# --- helpers ---------------------------------------------------------------------
+now() { date +%s.%N; }
+# The window's spp count, from its title `mdwt — <scene> — <N> spp — <F> fps`.
+title_spp() {
+    local t
+    t=$(xdotool getwindowname "$wid" 2>/dev/null) || return 1
+    # (Any bytes between the parts: the dashes are UTF-8 whatever the locale.)
+    [[ $t =~ ^mdwt\ .+\ ([0-9]+)\ spp\ .+\ [0-9.]+\ fps$ ]] || { echo "bad title: $t" >&2; return 1; }
+    echo "${BASH_REMATCH[1]}"
+}
+# Waits until the title shows at least $1 spp (up to $2 seconds).
+wait_spp() {
+    local end
+    end=$(($(date +%s) + $2))
+    while [ "$(date +%s)" -le "$end" ]; do
+        kill -0 "$viewer_pid" 2>/dev/null || fail "the viewer died"
+        [ "$(title_spp)" -ge "$1" ] && return 0
+        sleep 0.1
+    done
+    fail "the title did not reach $1 spp within $2 s (it shows $(title_spp) spp)"
+}
+# The window's pixels as PNG ($2) from an xwd dump ($1); prints their SHA-256.
+xwd_to_png() {
+    python3 - "$1" "$2" <<'EOF'
+import hashlib, struct, sys, zlib
+data = open(sys.argv[1], "rb").read()
+f = struct.unpack(">25I", data[:100])
+header, width, height, bpp, stride, ncolors = f[0], f[4], f[5], f[11], f[12], f[19]
+if bpp != 32:
+    sys.exit(f"xwd: {bpp} bits per pixel, expected 32")
+little = f[7] == 0  # byte_order: 0 = LSBFirst
+start = header + 12 * ncolors
+rows = []
+for y in range(height):
+    row = data[start + y * stride : start + y * stride + 4 * width]
+    out = bytearray()
+    for x in range(width):
+        b0, b1, b2, b3 = row[4 * x : 4 * x + 4]
+        out += bytes((b2, b1, b0)) if little else bytes((b1, b2, b3))
+    rows.append(b"\0" + bytes(out))
+raw = b"".join(rows)
+def chunk(kind, body):
+    return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body))
+png = b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0))
+png += chunk(b"IDAT", zlib.compress(raw, 6)) + chunk(b"IEND", b"")
+open(sys.argv[2], "wb").write(png)
+print(hashlib.sha256(raw).hexdigest())
+EOF
+}
+# Screenshot of the window as $1.png; prints the SHA-256 of its pixels.
+screenshot() {
+    xwd -silent -id "$wid" >"$work/$1.xwd" || fail "xwd failed"
+    xwd_to_png "$work/$1.xwd" "$work/$1.png" || fail "cannot read the xwd dump"
+}
+
+# --- the viewer --------------------------------------------------------------------
+read -r -a view_args <<<"${VIEWER_ARGS:-$repo/examples/brain --width 512 --height 512}"
+want_size=""
+for i in "${!view_args[@]}"; do
+    case "${view_args[$i]}" in
+    --width) want_w=${view_args[$((i + 1))]} ;;
+    --height) want_h=${view_args[$((i + 1))]} ;;
+    esac
+done
+[ -n "${want_w:-}" ] && [ -n "${want_h:-}" ] && want_size="${want_w}x${want_h}"
+# The viewer runs in the work directory, where its screenshots go.
+cd "$work"
+start=$(now)
+MDWT_VIEW_LOG="$work/view.log" "$MDWT" view "${view_args[@]}" \
+    >"$work/viewer.stdout" 2>"$work/viewer.stderr" &
+viewer_pid=$!
+wid=""
+for _ in $(seq 1 300); do
+    kill -0 "$viewer_pid" 2>/dev/null || fail "the viewer exited before opening a window"
+    wid=$(xdotool search --onlyvisible --name '^mdwt ' 2>/dev/null | head -n 1) || true
+    [ -n "$wid" ] && break
+    sleep 0.1
+done
+[ -n "$wid" ] || fail "no viewer window within 30 s"
+geometry=$(xdotool getwindowgeometry "$wid")
+if [ -n "$want_size" ]; then
+    [[ $geometry == *"Geometry: $want_size"* ]] || fail "window is not $want_size: $geometry"
+fi
+note "window $wid seen $(python3 -c "print(f'{$(now) - $start:.2f}')") s after the start"
+
+# Idle: the count goes up.
+wait_spp 2 60
+first=$(title_spp)
+sleep 1
+second=$(title_spp)
+[ "$second" -gt "$first" ] || fail "spp did not grow while idle ($first, then $second)"
+# Let it refine for 6 s after the first frame, as the measurement asks.
+first_frame=$(awk '$2 == "present" { print $1; exit }' view.log)
+[ -n "$first_frame" ] || fail "no frame presented"
+python3 -c "import time; time.sleep(max(0.0, $first_frame + 6.2 - time.time()))"
+wait_spp 10 60
+pixels_before=$(screenshot before)
+before_spp=$(title_spp)
+
+# A drag: orbit by 120 pixels right and 30 down in 15 motions.
+xdotool windowfocus "$wid" 2>/dev/null || true
+xdotool mousemove --window "$wid" 200 256
+sleep 0.3
+xdotool mousedown 1
+: >"$work/sent"
+for _ in $(seq 1 15); do
+    now >>"$work/sent"
+    xdotool mousemove_relative -- 8 2
+    sleep 0.03
+done
+xdotool mouseup 1
+sleep 0.05
+after_spp=$(title_spp)
+[ "$after_spp" -lt "$before_spp" ] || fail "spp did not restart after the drag ($before_spp, then $after_spp)"
+grep -q ' input seq=[0-9]* camera' view.log || fail "the drag sent no camera"
+wait_spp 2 60
+pixels_after=$(screenshot after)
+[ "$pixels_before" != "$pixels_after" ] || fail "the picture on screen did not change after the drag"
+note "drag: spp $before_spp -> $after_spp, picture changed"
+
+# Keys: screenshots, the camera line, the help.
+xdotool key s
+xdotool key S
+xdotool key c
+xdotool key h
+for _ in $(seq 1 100); do
+    [ -f mdwt-view-0001.png ] && [ -f mdwt-view-0002.exr ] && grep -q '^--camera ' viewer.stdout &&
+        grep -q 'controls' viewer.stdout && break
+    sleep 0.1
+done
+[ -s mdwt-view-0001.png ] || fail "s wrote no mdwt-view-0001.png"
+[ -s mdwt-view-0002.exr ] || fail "S wrote no mdwt-view-0002.exr"
+grep -q '^wrote \./mdwt-view-0001.png' viewer.stdout || fail "s did not print the path"
+camera=$(grep '^--camera ' viewer.stdout | tail -n 1 | cut -d' ' -f2)
+[ -n "$camera" ] || fail "c printed no --camera line"
+grep -q 'left drag' viewer.stdout || fail "h printed no help"
+"$MDWT" render "$repo/examples/brain" --camera "$camera" --width 32 --height 32 --spp 1 \
+    -o "$work/still.png" --quiet || fail "mdwt render rejects the printed camera $camera"
+
+# Escape quits with status 0.
+xdotool key Escape
+for _ in $(seq 1 200); do
+    kill -0 "$viewer_pid" 2>/dev/null || break
+    sleep 0.1
+done
+if kill -0 "$viewer_pid" 2>/dev/null; then
+    fail "the viewer did not quit within 20 s of Escape"
+fi
+set +e
+wait "$viewer_pid"
+code=$?
+set -e
+viewer_pid=""
+[ "$code" -eq 0 ] || fail "Escape: exit status $code, expected 0"
+if grep -qE '^error|panicked' viewer.stderr; then
+    fail "the viewer reported an error: $(cat viewer.stderr)"
+fi
+
+# --- figures (reported, not asserted) ----------------------------------------------
+python3 - "$work/view.log" "$work/sent" "$start" <<'EOF'
+import sys
+log = []
+for line in open(sys.argv[1]):
+    t, rest = line.split(None, 1)
+    log.append((float(t), rest.split()))
+presents = [(t, dict(kv.split("=") for kv in w[1:])) for t, w in log if w[0] == "present"]
+first = presents[0][0]
+start = float(sys.argv[3])
+window = next(t for t, w in log if w[0] == "window")
+ready = next(t for t, w in log if w[0] == "ready")
+print(f"test_viewer: measured: window {window - start:.2f} s after the start, renderer ready "
+      f"{ready - start:.2f} s, first frame {first - start:.2f} s")
+at6 = max((int(kv["spp"]) for t, kv in presents if t <= first + 6.0 and int(kv["gen"]) == 0), default=0)
+print(f"test_viewer: measured: {at6} spp 6 s after the first frame (idle, brain 512x512)")
+sent = [float(x) for x in open(sys.argv[2])]
+motions = [t for t, w in log if w[:2] == ["event", "motion"]]
+seen = sorted((min(m for m in motions if m >= s) - s) * 1e3 for s in sent if any(m >= s for m in motions))
+print(f"test_viewer: measured: xdotool motion -> event handled by the window: "
+      f"median {seen[len(seen) // 2]:.0f} ms, max {seen[-1]:.0f} ms")
+lat = []
+for s in sent:
+    gen_then = max((int(kv["gen"]) for t, kv in presents if t <= s), default=0)
+    later = [t for t, kv in presents if t > s and int(kv["gen"]) > gen_then]
+    if later:
+        lat.append((later[0] - s) * 1e3)
+if lat:
+    lat.sort()
+    previews = sum(1 for t, kv in presents if kv["preview_block"] != "0")
+    print(f"test_viewer: measured: xdotool motion -> first frame of the new view: "
+          f"median {lat[len(lat) // 2]:.0f} ms, max {lat[-1]:.0f} ms over {len(lat)} motions "
+          f"({previews} preview frames)")
+EOF
+note "PASS"
