@@ -4,7 +4,8 @@
 # samples per pixel up while idle; a left drag (xdotool) restarts the count and changes
 # the picture on screen (two `xwd` screenshots of the window differ); `s` and `S` write
 # a PNG and an EXR; `c` prints a --camera line that `mdwt render` accepts; `h` prints
-# the help; Escape quits with status 0.
+# the help; Escape quits with status 0; a truncated raw file is one error line and
+# status 2.
 #
 # It also prints what it measured (samples per pixel 6 s after the first frame, the
 # time from each xdotool motion to the first presented frame of the new view) from the
@@ -160,6 +161,18 @@ screenshot() {
     xwd_to_png "$work/$1.xwd" "$work/$1.png" || fail "cannot read the xwd dump"
 }
 
+# --- bad input ---------------------------------------------------------------------
+# Found while the window is up (the input loads on the render thread): the window
+# closes and the usual one error line and status 2 follow.
+head -c 1000 /dev/zero >"$work/short_8x8x8_float32.raw"
+set +e
+"$MDWT" view --raw "$work/short_8x8x8_float32.raw" >"$work/bad.stdout" 2>"$work/bad.stderr"
+code=$?
+set -e
+[ "$code" -eq 2 ] || fail "a truncated raw file: exit status $code, expected 2"
+[ "$(wc -l <"$work/bad.stderr")" -eq 1 ] && grep -q '^error: .*short_8x8x8_float32.raw' "$work/bad.stderr" ||
+    fail "a truncated raw file: expected one error line naming it, got: $(cat "$work/bad.stderr")"
+
 # --- the viewer --------------------------------------------------------------------
 read -r -a view_args <<<"${VIEWER_ARGS:-$repo/examples/brain --width 512 --height 512}"
 want_size=""
@@ -278,7 +291,7 @@ ready = next(t for t, w in log if w[0] == "ready")
 print(f"test_viewer: measured: window {window - start:.2f} s after the start, renderer ready "
       f"{ready - start:.2f} s, first frame {first - start:.2f} s")
 at6 = max((int(kv["spp"]) for t, kv in presents if t <= first + 6.0 and int(kv["gen"]) == 0), default=0)
-print(f"test_viewer: measured: {at6} spp 6 s after the first frame (idle, brain 512x512)")
+print(f"test_viewer: measured: {at6} spp 6 s after the first frame (idle)")
 sent = [float(x) for x in open(sys.argv[2])]
 motions = [t for t, w in log if w[:2] == ["event", "motion"]]
 seen = sorted((min(m for m in motions if m >= s) - s) * 1e3 for s in sent if any(m >= s for m in motions))
@@ -296,5 +309,12 @@ if lat:
     print(f"test_viewer: measured: xdotool motion -> first frame of the new view: "
           f"median {lat[len(lat) // 2]:.0f} ms, max {lat[-1]:.0f} ms over {len(lat)} motions "
           f"({previews} preview frames)")
+release = [t for t, w in log if w[:4] == ["event", "button", "Left", "Released"]]
+if release:
+    r = release[-1]
+    full = [t for t, kv in presents if t > r and int(kv["spp"]) >= 1]
+    if full:
+        print(f"test_viewer: measured: button release -> first accumulated (1 spp) frame: "
+              f"{(full[0] - r) * 1e3:.0f} ms")
 EOF
 note "PASS"

@@ -7,9 +7,12 @@
 //! - [`render_thread`]: the thread that owns the renderer and publishes frames;
 //! - [`window`]: the winit window, presenting frames through softbuffer.
 //!
-//! The scene is loaded before any window opens, so that bad input gives the usual
-//! one `error:` line and exit status 2; the acceleration structures are built on the
-//! render thread while the window is already up.
+//! Flags, the display and the existence of the input files are checked before any
+//! window opens (a mistake there is the usual one `error:` line and exit status 2,
+//! with no window); the input is loaded and the acceleration structures are built on
+//! the render thread while the window is already up, so that a big volume shows a
+//! window at once. An input that fails to load closes the window and is reported
+//! the same way.
 
 mod camera_control;
 mod controls;
@@ -18,8 +21,9 @@ mod render_thread;
 mod window;
 
 use crate::CliError;
-use crate::args::ViewerArgs;
+use crate::args::{ViewerArgs, VolumeArgs};
 use crate::setup;
+use mdwt_integrator::Renderer;
 use std::time::Duration;
 
 /// Runs the viewer until its window is closed.
@@ -37,18 +41,54 @@ pub fn run(a: ViewerArgs) -> Result<(), CliError> {
             "cannot open a window: no display (neither DISPLAY nor WAYLAND_DISPLAY is set)".into(),
         ));
     }
-    let input = setup::scene(&a.volume, &a.view)?;
-    (settings.width, settings.height) = setup::image_size(&a.view, &input.scene);
-    settings.validate()?;
-    for w in &input.warnings {
-        eprintln!("warning: {w}");
+    for path in a.volume.scene.iter().chain(&a.volume.raw) {
+        std::fs::metadata(path).map_err(|e| CliError(format!("{}: {e}", path.display())))?;
     }
+    let label = label(&a.volume);
+    let size = (settings.width, settings.height);
     let options = render_thread::LoopOptions {
         max_spp: a.view.spp,
         pass_target: Duration::from_millis(a.pass_ms.into()),
         shot_dir: std::path::PathBuf::from("."),
     };
-    window::run(input, settings, options)
+    let prepare: render_thread::Prepare = Box::new(move || {
+        let input = setup::scene(&a.volume, &a.view).map_err(|e| e.0)?;
+        for w in &input.warnings {
+            eprintln!("warning: {w}");
+        }
+        (settings.width, settings.height) = setup::image_size(&a.view, &input.scene);
+        settings.validate().map_err(|e| e.to_string())?;
+        let names = input
+            .scene
+            .instances
+            .iter()
+            .map(|i| {
+                i.volume
+                    .channels()
+                    .iter()
+                    .map(|c| c.name().to_string())
+                    .collect()
+            })
+            .collect();
+        let renderer =
+            Renderer::new(&input.scene, settings).map_err(|e| format!("{}: {e}", input.label))?;
+        Ok((renderer, names))
+    });
+    window::run(label, size, method, prepare, options)
+}
+
+/// What the title calls the input, as `mdwt render`'s messages do.
+fn label(volume: &VolumeArgs) -> String {
+    match &volume.scene {
+        Some(p) => p.display().to_string(),
+        None if volume.raw.is_empty() => "built-in demo scene".into(),
+        None => volume
+            .raw
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", "),
+    }
 }
 
 #[cfg(test)]

@@ -19,8 +19,8 @@
 //! sizes, or TFs of one channel) only the last is applied.
 
 use super::pacing::Pacer;
-use mdwt_core::{Aabb, Camera, Light, Scene, TransferFunction};
-use mdwt_integrator::{AbortHandle, Method, PassOutcome, RenderSettings, Renderer};
+use mdwt_core::{Aabb, Camera, Light, TransferFunction};
+use mdwt_integrator::{AbortHandle, Method, PassOutcome, Renderer};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{self, Receiver, Sender, TryRecvError};
@@ -180,6 +180,10 @@ pub struct Ready {
     pub lights: Vec<Light>,
     /// Per instance, its channels' transfer functions.
     pub transfer_functions: Vec<Vec<TransferFunction>>,
+    /// Per instance, its channels' names.
+    pub channel_names: Vec<Vec<String>>,
+    /// The image size rendered (the scene's camera may have chosen it).
+    pub size: (u32, u32),
     /// Seconds spent building acceleration structures.
     pub build_seconds: f64,
 }
@@ -227,12 +231,15 @@ pub struct LoopOptions {
 /// A sink for [`Notice`]s (the window's event-loop proxy, or a test's channel).
 pub type Notify = Box<dyn Fn(Notice) + Send>;
 
-/// Starts the render thread: it builds the renderer for `scene` and `settings`
-/// (reporting [`Notice::Ready`] or [`Notice::Failed`]) and then renders until
-/// [`Command::Quit`] or until the link is dropped.
+/// What the render thread does before it renders: load the input and build the
+/// renderer (returning it with each instance's channel names), or say why not.
+pub type Prepare = Box<dyn FnOnce() -> Result<(Renderer, Vec<Vec<String>>), String> + Send>;
+
+/// Starts the render thread: it runs `prepare` (reporting [`Notice::Ready`] or
+/// [`Notice::Failed`]) and then renders until [`Command::Quit`] or until the link is
+/// dropped. Loading and building happen there so that the window is up meanwhile.
 pub fn spawn(
-    scene: Scene,
-    settings: RenderSettings,
+    prepare: Prepare,
     options: LoopOptions,
     notify: Notify,
 ) -> std::io::Result<(Link, std::thread::JoinHandle<()>)> {
@@ -246,13 +253,12 @@ pub fn spawn(
     let handle = std::thread::Builder::new()
         .name("mdwt-render".into())
         .spawn(move || {
-            let renderer = match Renderer::new(&scene, settings) {
+            let (renderer, names) = match prepare() {
                 Ok(r) => r,
-                Err(e) => return notify(Notice::Failed(e.to_string())),
+                Err(e) => return notify(Notice::Failed(e)),
             };
-            drop(scene);
             let mut looper = RenderLoop::new(renderer, rx, shared, options, notify);
-            looper.announce();
+            looper.announce(names);
             while looper.step() {}
         })?;
     Ok((link, handle))
@@ -310,8 +316,9 @@ impl RenderLoop {
         &self.renderer
     }
 
-    /// Sends [`Notice::Ready`] with the renderer's starting view.
-    pub fn announce(&self) {
+    /// Sends [`Notice::Ready`] with the renderer's starting view and the channels'
+    /// `names`.
+    pub fn announce(&self, names: Vec<Vec<String>>) {
         let r = &self.renderer;
         let tfs = (0..r.media().len())
             .map(|i| r.transfer_functions(i).unwrap_or_default().to_vec())
@@ -321,6 +328,8 @@ impl RenderLoop {
             bounds: r.bounds(),
             lights: r.lights().to_vec(),
             transfer_functions: tfs,
+            channel_names: names,
+            size: (r.settings().width, r.settings().height),
             build_seconds: r.stats().build_seconds,
         })));
     }
@@ -528,7 +537,8 @@ pub fn next_free_path(dir: &Path, kind: ShotKind) -> Result<PathBuf, String> {
 mod tests {
     use super::*;
     use glam::{UVec3, Vec3};
-    use mdwt_core::{Channel, Volume, VoxelData};
+    use mdwt_core::{Channel, Scene, Volume, VoxelData};
+    use mdwt_integrator::RenderSettings;
 
     fn scene() -> Scene {
         let n = 8u32;
@@ -621,11 +631,13 @@ mod tests {
     #[test]
     fn ready_describes_the_starting_view() {
         let h = harness(8);
-        h.looper.announce();
+        h.looper.announce(vec![vec!["ball".into()]]);
         let Notice::Ready(r) = h.notices.try_recv().unwrap() else {
             panic!()
         };
         assert_eq!(r.camera, *h.looper.renderer().camera());
+        assert_eq!(r.size, (12, 10));
+        assert_eq!(r.channel_names, [["ball"]]);
         assert_eq!(
             r.transfer_functions,
             vec![scene().instances[0].transfer_functions.clone()]

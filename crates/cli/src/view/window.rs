@@ -13,8 +13,7 @@
 use super::controls::{self, Action, Button, ChannelState, Controller, Input, Key};
 use super::render_thread::{self, Command, Link, LoopOptions, Notice};
 use crate::CliError;
-use crate::input::Input as Loaded;
-use mdwt_integrator::{Method, RenderSettings};
+use mdwt_integrator::Method;
 use std::collections::VecDeque;
 use std::io::Write;
 use std::num::NonZeroU32;
@@ -32,44 +31,35 @@ const TITLE_PERIOD: Duration = Duration::from_millis(250);
 /// Pixels of scrolling that count as one wheel line (touchpads scroll in pixels).
 const PIXELS_PER_LINE: f64 = 40.0;
 
-/// Opens the window over `input`, renders with `settings` and returns when the
-/// window is closed.
-pub fn run(input: Loaded, settings: RenderSettings, options: LoopOptions) -> Result<(), CliError> {
+/// Opens a window titled after `label`, `size` pixels large until the renderer says
+/// otherwise, starts the render thread with `prepare` and returns when the window is
+/// closed.
+pub fn run(
+    label: String,
+    size: (u32, u32),
+    method: Method,
+    prepare: render_thread::Prepare,
+    options: LoopOptions,
+) -> Result<(), CliError> {
     let event_loop = EventLoop::<Notice>::with_user_event()
         .build()
         .map_err(|e| CliError(format!("cannot open a window: {e}")))?;
-    let channels: Vec<(usize, usize, String)> = input
-        .scene
-        .instances
-        .iter()
-        .enumerate()
-        .flat_map(|(i, inst)| {
-            inst.volume
-                .channels()
-                .iter()
-                .enumerate()
-                .map(move |(c, ch)| (i, c, ch.name().to_string()))
-        })
-        .collect();
-    let size = (settings.width, settings.height);
-    let method = settings.method;
     let proxy = event_loop.create_proxy();
     let notify: render_thread::Notify = Box::new(move |n| {
         // A closed event loop means the window is going away: nothing to tell.
         let _ = proxy.send_event(n);
     });
     let log = Log::from_env()?;
-    let (link, thread) = render_thread::spawn(input.scene, settings, options, notify)
+    let (link, thread) = render_thread::spawn(prepare, options, notify)
         .map_err(|e| CliError(format!("cannot start the render thread: {e}")))?;
     let mut app = App {
-        label: input.label,
+        label,
         link,
         window: None,
         surface: None,
         surface_size: (0, 0),
         size,
         method,
-        channels,
         controller: None,
         spp: 0,
         presents: VecDeque::new(),
@@ -81,15 +71,26 @@ pub fn run(input: Loaded, settings: RenderSettings, options: LoopOptions) -> Res
     let result = event_loop.run_app(&mut app);
     app.link.send(Command::Quit);
     let error = app.error.take();
-    let label = app.label.clone();
+    let rendering = app.controller.is_some();
     // Closes the window before waiting for the render thread to notice.
     drop(app);
-    let joined = thread.join();
+    // A render thread still loading or building cannot be interrupted and holds
+    // nothing worth waiting for: the process ends without it. Once it renders, it
+    // stops within a round of samples (after finishing a screenshot it is writing).
+    let joined = if rendering {
+        thread.join().is_ok()
+    } else {
+        true
+    };
     result.map_err(|e| CliError(format!("window: {e}")))?;
     if let Some(e) = error {
-        return Err(CliError(format!("{label}: {e}")));
+        return Err(CliError(e));
     }
-    joined.map_err(|_| CliError("the render thread failed".into()))
+    if joined {
+        Ok(())
+    } else {
+        Err(CliError("the render thread failed".into()))
+    }
 }
 
 struct App {
@@ -101,8 +102,6 @@ struct App {
     /// The size the renderer renders.
     size: (u32, u32),
     method: Method,
-    /// Every channel: instance, index in its volume, name.
-    channels: Vec<(usize, usize, String)>,
     /// The controls, once the renderer is ready.
     controller: Option<Controller>,
     /// Samples per pixel of the picture shown.
@@ -261,21 +260,33 @@ impl App {
     }
 
     fn ready(&mut self, ready: render_thread::Ready) {
-        let channels = self
-            .channels
+        let channels = ready
+            .transfer_functions
             .iter()
-            .filter_map(|(i, c, name)| {
-                let tf = ready.transfer_functions.get(*i)?.get(*c)?.clone();
-                Some(ChannelState {
-                    instance: *i,
-                    channel: *c,
-                    name: name.clone(),
-                    original: tf,
+            .enumerate()
+            .flat_map(|(i, tfs)| {
+                let names = ready.channel_names.get(i);
+                tfs.iter().enumerate().map(move |(c, tf)| ChannelState {
+                    instance: i,
+                    channel: c,
+                    name: names
+                        .and_then(|n| n.get(c))
+                        .cloned()
+                        .unwrap_or_else(|| format!("{}", c + 1)),
+                    original: tf.clone(),
                     factor: 1.0,
                     visible: true,
                 })
             })
             .collect();
+        // The scene's camera may have sized the image: the window follows (and if
+        // the window system says otherwise, the renderer follows the window).
+        if ready.size != self.size {
+            self.size = ready.size;
+            if let Some(w) = &self.window {
+                let _ = w.request_inner_size(PhysicalSize::new(ready.size.0, ready.size.1));
+            }
+        }
         self.controller = Some(Controller::new(
             ready.camera,
             &ready.bounds,
