@@ -217,9 +217,11 @@ wait_spp 10 60
 pixels_before=$(screenshot before)
 before_spp=$(title_spp)
 
-# A drag: orbit by 120 pixels right and 30 down in 15 motions.
+# A drag: orbit by 120 pixels right and 30 down in 15 motions, starting inside the
+# window (the button's implicit grab keeps the motions coming outside it).
+[[ $geometry =~ Geometry:\ ([0-9]+)x([0-9]+) ]] || fail "cannot read the window size: $geometry"
 xdotool windowfocus "$wid" 2>/dev/null || true
-xdotool mousemove --window "$wid" 200 256
+xdotool mousemove --window "$wid" $((BASH_REMATCH[1] / 3)) $((BASH_REMATCH[2] / 2))
 sleep 0.3
 xdotool mousedown 1
 : >"$work/sent"
@@ -292,6 +294,11 @@ print(f"test_viewer: measured: window {window - start:.2f} s after the start, re
       f"{ready - start:.2f} s, first frame {first - start:.2f} s")
 at6 = max((int(kv["spp"]) for t, kv in presents if t <= first + 6.0 and int(kv["gen"]) == 0), default=0)
 print(f"test_viewer: measured: {at6} spp 6 s after the first frame (idle)")
+idle = [kv for t, kv in presents if t <= first + 6.0 and kv["gen"] == "0" and kv["preview_block"] == "0"]
+if len(idle) > 2:
+    med = lambda v: sorted(v)[len(v) // 2]
+    print(f"test_viewer: measured: idle passes: median {med([int(kv['pass_spp']) for kv in idle])} spp "
+          f"in {med([float(kv['pass_ms']) for kv in idle]):.0f} ms, {len(idle) / 6.0:.1f} frames/s")
 sent = [float(x) for x in open(sys.argv[2])]
 motions = [t for t, w in log if w[:2] == ["event", "motion"]]
 seen = sorted((min(m for m in motions if m >= s) - s) * 1e3 for s in sent if any(m >= s for m in motions))
