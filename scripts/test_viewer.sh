@@ -226,8 +226,9 @@ sleep 0.3
 xdotool mousedown 1
 : >"$work/sent"
 for _ in $(seq 1 15); do
-    now >>"$work/sent"
+    t=$(now)
     xdotool mousemove_relative -- 8 2
+    echo "$t $(now)" >>"$work/sent"
     sleep 0.03
 done
 xdotool mouseup 1
@@ -299,11 +300,19 @@ if len(idle) > 2:
     med = lambda v: sorted(v)[len(v) // 2]
     print(f"test_viewer: measured: idle passes: median {med([int(kv['pass_spp']) for kv in idle])} spp "
           f"in {med([float(kv['pass_ms']) for kv in idle]):.0f} ms, {len(idle) / 6.0:.1f} frames/s")
-sent = [float(x) for x in open(sys.argv[2])]
+calls = [tuple(map(float, line.split())) for line in open(sys.argv[2])]
+sent = [a for a, b in calls]
+took = sorted((b - a) * 1e3 for a, b in calls)
+print(f"test_viewer: measured: each xdotool motion command itself took median {took[len(took) // 2]:.0f} ms, "
+      f"max {took[-1]:.0f} ms (process start included)")
 motions = [t for t, w in log if w[:2] == ["event", "motion"]]
 seen = sorted((min(m for m in motions if m >= s) - s) * 1e3 for s in sent if any(m >= s for m in motions))
 print(f"test_viewer: measured: xdotool motion -> event handled by the window: "
       f"median {seen[len(seen) // 2]:.0f} ms, max {seen[-1]:.0f} ms")
+ticks = sorted(float(w[1].split("=")[1]) for t, w in log if w[0] == "tick" and t > first)
+if ticks:
+    print(f"test_viewer: measured: the window's 250 ms timer woke late by median "
+          f"{ticks[len(ticks) // 2]:.1f} ms, max {ticks[-1]:.1f} ms over {len(ticks)} wake-ups while passes ran")
 lat = []
 for s in sent:
     gen_then = max((int(kv["gen"]) for t, kv in presents if t <= s), default=0)

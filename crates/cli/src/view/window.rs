@@ -8,7 +8,8 @@
 //! `-` for stderr) the window logs, with wall-clock times in seconds, each input
 //! event it receives, each command it sends and each frame it presents, so that the
 //! time from an input to the first picture of the new view can be measured from
-//! outside (scripts/test_viewer.sh does).
+//! outside (scripts/test_viewer.sh does), and how late the title timer woke the
+//! event loop (how promptly this thread runs while passes keep the cores busy).
 
 use super::controls::{self, Action, Button, ChannelState, Controller, Input, Key};
 use super::render_thread::{self, Command, Link, LoopOptions, Notice};
@@ -21,7 +22,7 @@ use std::rc::Rc;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use winit::application::ApplicationHandler;
 use winit::dpi::PhysicalSize;
-use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
+use winit::event::{ElementState, MouseButton, MouseScrollDelta, StartCause, WindowEvent};
 use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
 use winit::keyboard::{Key as WinitKey, NamedKey};
 use winit::window::{Window, WindowId};
@@ -418,6 +419,19 @@ impl ApplicationHandler<Notice> for App {
             _ => return,
         };
         self.input(event_loop, input);
+    }
+
+    fn new_events(&mut self, _: &ActiveEventLoop, cause: StartCause) {
+        // How late the title timer woke the event loop: a measure of how promptly
+        // the window thread runs while passes keep the cores busy.
+        if let StartCause::ResumeTimeReached {
+            requested_resume, ..
+        } = cause
+        {
+            let late = Instant::now().saturating_duration_since(requested_resume);
+            self.log
+                .line(&format!("tick late_ms={:.1}", late.as_secs_f64() * 1e3));
+        }
     }
 
     fn about_to_wait(&mut self, event_loop: &ActiveEventLoop) {
