@@ -8,12 +8,16 @@
 //! folded into the estimate this converges to the `n` whose pass lasts the target
 //! (the fixed point of `n ↦ target·n / (a + b·n)` is `(target − a) / b`), and the
 //! count at most doubles from one pass to the next, so one lucky measurement cannot
-//! make a pass that blocks the picture for long.
+//! make a pass that blocks the picture for long. The first pass of a new view, which
+//! input does not abort, aims at a quarter of the target.
 
 use std::time::Duration;
 
 /// The most samples one pass takes, however cheap they are.
 pub const MAX_PASS_SPP: u32 = 4096;
+
+/// The share of the target the first pass of a view aims at.
+const FIRST_PASS_SHARE: f64 = 0.25;
 
 /// Weight of the newest measurement in the smoothed time per sample.
 const SMOOTHING: f64 = 0.35;
@@ -41,10 +45,21 @@ impl Pacer {
     /// Samples per pixel for the next pass, at most `remaining` (at least 1): one
     /// until a pass has been measured.
     pub fn next(&self, remaining: u32) -> u32 {
+        self.next_within(self.target, remaining)
+    }
+
+    /// Samples per pixel for the first pass of a new view, which input does not
+    /// abort: it aims at a quarter of the target, so that a command arriving during
+    /// it waits less.
+    pub fn next_first(&self, remaining: u32) -> u32 {
+        self.next_within(self.target * FIRST_PASS_SHARE, remaining)
+    }
+
+    fn next_within(&self, target: f64, remaining: u32) -> u32 {
         let n = match self.per_spp {
             None => 1,
             Some(t) if t > 0.0 => {
-                let wanted = (self.target / t).floor().min(MAX_PASS_SPP as f64) as u32;
+                let wanted = (target / t).floor().min(MAX_PASS_SPP as f64) as u32;
                 wanted.min(self.last.saturating_mul(2)).max(1)
             }
             Some(_) => self.last.saturating_mul(2).clamp(1, MAX_PASS_SPP),
@@ -140,6 +155,29 @@ mod tests {
         }
         let t = 2e-3 * n as f64 * 1e3;
         assert!((20.0..=32.0).contains(&t), "{n} samples, {t} ms");
+    }
+
+    #[test]
+    fn the_first_pass_of_a_view_aims_at_a_quarter_of_the_target() {
+        let mut p = Pacer::new(Duration::from_millis(40));
+        for _ in 0..30 {
+            let n = p.next(u32::MAX);
+            p.record(n, Duration::from_secs_f64(1e-4 * n as f64));
+        }
+        assert!(
+            (380..=400).contains(&p.next(u32::MAX)),
+            "{}",
+            p.next(u32::MAX)
+        );
+        assert!(
+            (95..=100).contains(&p.next_first(u32::MAX)),
+            "{}",
+            p.next_first(u32::MAX)
+        );
+        // Slow samples: one, as for any pass.
+        let mut p = Pacer::new(Duration::from_millis(40));
+        p.record(1, Duration::from_millis(60));
+        assert_eq!(p.next_first(u32::MAX), 1);
     }
 
     #[test]

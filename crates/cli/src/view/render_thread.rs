@@ -423,7 +423,12 @@ impl RenderLoop {
             return;
         }
         let before = self.renderer.samples_done();
-        let n = self.pacer.next(self.options.max_spp - before);
+        let remaining = self.options.max_spp - before;
+        let n = if self.shown {
+            self.pacer.next(remaining)
+        } else {
+            self.pacer.next_first(remaining)
+        };
         let start = Instant::now();
         let outcome = self.renderer.render_pass(n);
         let elapsed = start.elapsed();
