@@ -5,7 +5,8 @@
 # the picture on screen (two `xwd` screenshots of the window differ); `s` and `S` write
 # a PNG and an EXR; `c` prints a --camera line that `mdwt render` accepts; `h` prints
 # the help; Escape quits with status 0; a truncated raw file is one error line and
-# status 2.
+# status 2; and in a small view moved by orbit, pan and wheel, `mdwt render` with the
+# camera `c` printed writes the very bytes the viewer's `s` wrote.
 #
 # It also prints what it measured (samples per pixel 6 s after the first frame, the
 # time from each xdotool motion to the first presented frame of the new view) from the
@@ -75,11 +76,11 @@ cleanup() {
         for f in stderr stdout; do
             [ -s "$work/viewer.$f" ] && { echo "--- viewer $f:" >&2; tail -n 30 "$work/viewer.$f" >&2; }
         done
-        [ -s "$work/view.log" ] && { echo "--- viewer log (last lines):" >&2; grep -v motion "$work/view.log" | tail -n 15 >&2; }
+        [ -s "$work/viewer.events" ] && { echo "--- viewer log (last lines):" >&2; grep -v motion "$work/viewer.events" | tail -n 15 >&2; }
     fi
     if [ -n "${VIEWER_ARTIFACTS:-}" ]; then
         mkdir -p "$VIEWER_ARTIFACTS"
-        cp "$work"/*.png "$work"/*.log "$work"/viewer.* "$VIEWER_ARTIFACTS"/ 2>/dev/null || true
+        cp "$work"/*.png "$work"/*.events "$work"/*.stdout "$work"/*.stderr "$VIEWER_ARTIFACTS"/ 2>/dev/null || true
     fi
     rm -rf "$work"
     exit $status
@@ -108,6 +109,12 @@ xdotool getdisplaygeometry >/dev/null 2>&1 || fail "Xvfb $display does not answe
 
 # --- helpers ---------------------------------------------------------------------
 now() { date +%s.%N; }
+# Sleeps $1 seconds in a way a signal interrupts (bash runs traps only between
+# foreground commands, but at once during `wait`).
+pause() {
+    sleep "$1" &
+    wait $! || true
+}
 # The window's spp count, from its title `mdwt — <scene> — <N> spp — <F> fps`.
 title_spp() {
     local t
@@ -183,20 +190,44 @@ for i in "${!view_args[@]}"; do
     esac
 done
 [ -n "${want_w:-}" ] && [ -n "${want_h:-}" ] && want_size="${want_w}x${want_h}"
-# The viewer runs in the work directory, where its screenshots go.
+# Starts `mdwt view "$@"` in the current directory (where its screenshots go), with
+# its log, stdout and stderr in $work/$name.*, and waits for its window ($wid).
+launch() {
+    local name=$1
+    shift
+    MDWT_VIEW_LOG="$work/$name.events" "$MDWT" view "$@" >"$work/$name.stdout" 2>"$work/$name.stderr" &
+    viewer_pid=$!
+    wid=""
+    for _ in $(seq 1 300); do
+        kill -0 "$viewer_pid" 2>/dev/null || fail "the viewer exited before opening a window"
+        wid=$(xdotool search --onlyvisible --name '^mdwt ' 2>/dev/null | head -n 1) || true
+        [ -n "$wid" ] && return 0
+        sleep 0.1
+    done
+    fail "no viewer window within 30 s"
+}
+# Presses Escape and expects the viewer to exit with status 0, without errors in $1.
+quit() {
+    xdotool key Escape
+    for _ in $(seq 1 200); do
+        kill -0 "$viewer_pid" 2>/dev/null || break
+        sleep 0.1
+    done
+    kill -0 "$viewer_pid" 2>/dev/null && fail "the viewer did not quit within 20 s of Escape"
+    set +e
+    wait "$viewer_pid"
+    code=$?
+    set -e
+    viewer_pid=""
+    [ "$code" -eq 0 ] || fail "Escape: exit status $code, expected 0"
+    if grep -qE '^error|panicked' "$1"; then
+        fail "the viewer reported an error: $(cat "$1")"
+    fi
+}
+
 cd "$work"
 start=$(now)
-MDWT_VIEW_LOG="$work/view.log" "$MDWT" view "${view_args[@]}" \
-    >"$work/viewer.stdout" 2>"$work/viewer.stderr" &
-viewer_pid=$!
-wid=""
-for _ in $(seq 1 300); do
-    kill -0 "$viewer_pid" 2>/dev/null || fail "the viewer exited before opening a window"
-    wid=$(xdotool search --onlyvisible --name '^mdwt ' 2>/dev/null | head -n 1) || true
-    [ -n "$wid" ] && break
-    sleep 0.1
-done
-[ -n "$wid" ] || fail "no viewer window within 30 s"
+launch viewer "${view_args[@]}"
 geometry=$(xdotool getwindowgeometry "$wid")
 if [ -n "$want_size" ]; then
     [[ $geometry == *"Geometry: $want_size"* ]] || fail "window is not $want_size: $geometry"
@@ -206,13 +237,13 @@ note "window $wid seen $(python3 -c "print(f'{$(now) - $start:.2f}')") s after t
 # Idle: the count goes up.
 wait_spp 2 60
 first=$(title_spp)
-sleep 1
+pause 1
 second=$(title_spp)
 [ "$second" -gt "$first" ] || fail "spp did not grow while idle ($first, then $second)"
 # Let it refine for 6 s after the first frame, as the measurement asks.
-first_frame=$(awk '$2 == "present" { print $1; exit }' view.log)
+first_frame=$(awk '$2 == "present" { print $1; exit }' viewer.events)
 [ -n "$first_frame" ] || fail "no frame presented"
-python3 -c "import time; time.sleep(max(0.0, $first_frame + 6.2 - time.time()))"
+pause "$(python3 -c "import time; print(max(0.0, $first_frame + 6.2 - time.time()))")"
 wait_spp 10 60
 pixels_before=$(screenshot before)
 before_spp=$(title_spp)
@@ -235,7 +266,7 @@ xdotool mouseup 1
 sleep 0.05
 after_spp=$(title_spp)
 [ "$after_spp" -lt "$before_spp" ] || fail "spp did not restart after the drag ($before_spp, then $after_spp)"
-grep -q ' input seq=[0-9]* camera' view.log || fail "the drag sent no camera"
+grep -q ' input seq=[0-9]* camera' viewer.events || fail "the drag sent no camera"
 wait_spp 2 60
 pixels_after=$(screenshot after)
 [ "$pixels_before" != "$pixels_after" ] || fail "the picture on screen did not change after the drag"
@@ -261,26 +292,39 @@ grep -q 'left drag' viewer.stdout || fail "h printed no help"
     -o "$work/still.png" --quiet || fail "mdwt render rejects the printed camera $camera"
 
 # Escape quits with status 0.
-xdotool key Escape
-for _ in $(seq 1 200); do
-    kill -0 "$viewer_pid" 2>/dev/null || break
+quit viewer.stderr
+
+# --- the camera line renders the same picture ----------------------------------------
+# Orbit, pan and dolly a small view until it stops refining at 8 spp, print its camera
+# and write it: `mdwt render` with that camera at 8 spp writes the very same bytes.
+mkdir "$work/still" && cd "$work/still"
+launch still "$repo/examples/brain" --width 64 --height 48 --spp 8
+xdotool windowfocus "$wid" 2>/dev/null || true
+xdotool mousemove --window "$wid" 20 20 mousedown 1 mousemove_relative -- 15 5 \
+    mousemove_relative -- 15 5 mouseup 1
+xdotool mousedown 2 mousemove_relative -- 5 5 mouseup 2
+xdotool click 4
+pause 1
+wait_spp 8 60
+[ "$(grep -c ' camera$' "$work/still.events")" -ge 4 ] ||
+    fail "orbit, pan and wheel did not each move the camera"
+xdotool key c s
+for _ in $(seq 1 100); do
+    [ -f mdwt-view-0001.png ] && grep -q '^--camera ' "$work/still.stdout" && break
     sleep 0.1
 done
-if kill -0 "$viewer_pid" 2>/dev/null; then
-    fail "the viewer did not quit within 20 s of Escape"
-fi
-set +e
-wait "$viewer_pid"
-code=$?
-set -e
-viewer_pid=""
-[ "$code" -eq 0 ] || fail "Escape: exit status $code, expected 0"
-if grep -qE '^error|panicked' viewer.stderr; then
-    fail "the viewer reported an error: $(cat viewer.stderr)"
-fi
+camera=$(grep '^--camera ' "$work/still.stdout" | tail -n 1 | cut -d' ' -f2)
+[ -n "$camera" ] && [ -s mdwt-view-0001.png ] || fail "c or s did nothing in the small view"
+quit "$work/still.stderr"
+"$MDWT" render "$repo/examples/brain" --camera "$camera" --width 64 --height 48 --spp 8 \
+    -o render.png --quiet || fail "mdwt render rejects the printed camera $camera"
+cmp -s render.png mdwt-view-0001.png ||
+    fail "mdwt render --camera $camera does not write the picture the viewer wrote"
+note "the printed camera renders the viewer's picture byte for byte"
+cd "$work"
 
 # --- figures (reported, not asserted) ----------------------------------------------
-python3 - "$work/view.log" "$work/sent" "$start" <<'EOF'
+python3 - "$work/viewer.events" "$work/sent" "$start" <<'EOF'
 import sys
 log = []
 for line in open(sys.argv[1]):
