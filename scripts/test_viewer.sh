@@ -199,7 +199,14 @@ launch() {
     viewer_pid=$!
     wid=""
     for _ in $(seq 1 300); do
-        kill -0 "$viewer_pid" 2>/dev/null || fail "the viewer exited before opening a window"
+        if ! kill -0 "$viewer_pid" 2>/dev/null; then
+            set +e
+            wait "$viewer_pid"
+            code=$?
+            set -e
+            viewer_pid=""
+            fail "the viewer exited (status $code) before opening a window: $(cat "$work/$name.stderr")"
+        fi
         wid=$(xdotool search --onlyvisible --name '^mdwt ' 2>/dev/null | head -n 1) || true
         [ -n "$wid" ] && return 0
         sleep 0.1
@@ -357,18 +364,22 @@ ticks = sorted(float(w[1].split("=")[1]) for t, w in log if w[0] == "tick" and t
 if ticks:
     print(f"test_viewer: measured: the window's 250 ms timer woke late by median "
           f"{ticks[len(ticks) // 2]:.1f} ms, max {ticks[-1]:.1f} ms over {len(ticks)} wake-ups while passes ran")
-lat = []
-for s in sent:
+lat, after_return = [], []
+for s, e in calls:
     gen_then = max((int(kv["gen"]) for t, kv in presents if t <= s), default=0)
     later = [t for t, kv in presents if t > s and int(kv["gen"]) > gen_then]
     if later:
         lat.append((later[0] - s) * 1e3)
+        after_return.append(max(0.0, later[0] - e) * 1e3)
 if lat:
     lat.sort()
     previews = sum(1 for t, kv in presents if kv["preview_block"] != "0")
     print(f"test_viewer: measured: xdotool motion -> first frame of the new view: "
           f"median {lat[len(lat) // 2]:.0f} ms, max {lat[-1]:.0f} ms over {len(lat)} motions "
           f"({previews} preview frames)")
+    after_return.sort()
+    print(f"test_viewer: measured: xdotool motion command returned -> first frame of the new view: "
+          f"median {after_return[len(after_return) // 2]:.0f} ms, max {after_return[-1]:.0f} ms")
 release = [t for t, w in log if w[:4] == ["event", "button", "Left", "Released"]]
 if release:
     r = release[-1]
