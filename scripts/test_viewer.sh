@@ -89,23 +89,18 @@ trap cleanup EXIT
 trap 'exit 130' INT TERM
 
 # --- Xvfb on a free display --------------------------------------------------------
-display=""
-for n in $(seq 90 199); do
-    if [ ! -e "/tmp/.X11-unix/X$n" ] && [ ! -e "/tmp/.X$n-lock" ]; then
-        display=":$n"
-        break
-    fi
-done
-[ -n "$display" ] || fail "no free X display between :90 and :199"
-Xvfb "$display" -screen 0 800x600x24 -nolisten tcp >"$work/xvfb.log" 2>&1 &
+# -displayfd: Xvfb picks a free display itself and writes its number once it accepts
+# connections, so that no other X server (of another user or test) is raced for one.
+Xvfb -displayfd 3 -screen 0 800x600x24 -nolisten tcp 3>"$work/display" >"$work/xvfb.log" 2>&1 &
 xvfb_pid=$!
-export DISPLAY=$display
-for _ in $(seq 1 100); do
-    xdotool getdisplaygeometry >/dev/null 2>&1 && break
-    kill -0 "$xvfb_pid" 2>/dev/null || fail "Xvfb $display did not start: $(cat "$work/xvfb.log")"
+for _ in $(seq 1 300); do
+    [ -s "$work/display" ] && break
+    kill -0 "$xvfb_pid" 2>/dev/null || fail "Xvfb did not start: $(cat "$work/xvfb.log")"
     sleep 0.1
 done
-xdotool getdisplaygeometry >/dev/null 2>&1 || fail "Xvfb $display does not answer"
+[ -s "$work/display" ] || fail "Xvfb gave no display within 30 s: $(cat "$work/xvfb.log")"
+export DISPLAY=":$(head -n 1 "$work/display")"
+xdotool getdisplaygeometry >/dev/null 2>&1 || fail "Xvfb $DISPLAY does not answer: $(cat "$work/xvfb.log")"
 
 # --- helpers ---------------------------------------------------------------------
 now() { date +%s.%N; }
