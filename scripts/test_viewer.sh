@@ -91,7 +91,9 @@ trap 'exit 130' INT TERM
 # --- Xvfb on a free display --------------------------------------------------------
 # -displayfd: Xvfb picks a free display itself and writes its number once it accepts
 # connections, so that no other X server (of another user or test) is raced for one.
-Xvfb -displayfd 3 -screen 0 800x600x24 -nolisten tcp 3>"$work/display" >"$work/xvfb.log" 2>&1 &
+# -noreset: an X server resets when its last client leaves and refuses connections
+# meanwhile; each viewer here is the last client when it quits.
+Xvfb -displayfd 3 -screen 0 800x600x24 -nolisten tcp -noreset 3>"$work/display" >"$work/xvfb.log" 2>&1 &
 xvfb_pid=$!
 for _ in $(seq 1 300); do
     [ -s "$work/display" ] && break
