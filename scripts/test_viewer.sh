@@ -303,6 +303,8 @@ quit viewer.stderr
 # and write it: `mdwt render` with that camera at 8 spp writes the very same bytes.
 mkdir "$work/still" && cd "$work/still"
 launch still "$repo/examples/brain" --width 64 --height 48 --spp 8
+# Input before the renderer is ready (loading, building) is dropped: wait for a frame.
+wait_spp 1 60
 xdotool windowfocus "$wid" 2>/dev/null || true
 xdotool mousemove --window "$wid" 20 20 mousedown 1 mousemove_relative -- 15 5 \
     mousemove_relative -- 15 5 mouseup 1

@@ -44,7 +44,7 @@ pub fn run(
 ) -> Result<(), CliError> {
     let event_loop = EventLoop::<Notice>::with_user_event()
         .build()
-        .map_err(|e| CliError(format!("cannot open a window: {e}")))?;
+        .map_err(|e| CliError(format!("cannot open a window: {}", os_message(&e))))?;
     let proxy = event_loop.create_proxy();
     let notify: render_thread::Notify = Box::new(move |n| {
         // A closed event loop means the window is going away: nothing to tell.
@@ -130,7 +130,7 @@ impl App {
         let window = Rc::new(
             event_loop
                 .create_window(attributes)
-                .map_err(|e| format!("cannot open a window: {e}"))?,
+                .map_err(|e| format!("cannot open a window: {}", os_message(&e)))?,
         );
         let context = softbuffer::Context::new(window.clone())
             .map_err(|e| format!("cannot draw in the window: {e}"))?;
@@ -298,6 +298,19 @@ impl App {
         ));
         self.log
             .line(&format!("ready build_seconds={:.3}", ready.build_seconds));
+    }
+}
+
+/// A winit error without the source location it starts with (`os error at
+/// src/….rs:788: Failed to open connection to X server`): the user wants the reason.
+fn os_message(e: &dyn std::fmt::Display) -> String {
+    let text = e.to_string();
+    match text.find(".rs:") {
+        Some(i) => match text[i..].find(": ") {
+            Some(j) => text[i + j + 2..].to_string(),
+            None => text,
+        },
+        None => text,
     }
 }
 
@@ -478,6 +491,13 @@ impl Log {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn winit_errors_lose_their_source_location() {
+        let e = "os error at /home/u/.cargo/winit-0.30/src/linux/mod.rs:788: Failed to open connection to X server";
+        assert_eq!(os_message(&e), "Failed to open connection to X server");
+        assert_eq!(os_message(&"no display"), "no display");
+    }
 
     #[test]
     fn blit_copies_the_overlap_and_blacks_out_the_rest() {
