@@ -6,13 +6,15 @@
 //! - [`MajorantGrid`]: per-channel, summed and max extinction majorants per macrocell,
 //!   recomputed from the cached ranges whenever a transfer function changes.
 //! - [`Dda`]: the traversal of a ray through the macrocell grid, yielding
-//!   [`Segment`]s `(cell, t0, t1)` in ray order. Every tracker is built on it, in the
-//!   spirit of pbrt-v4's majorant iterator: the DDA hands out majorant segments, the
-//!   tracking loops decide what to do inside each.
+//!   [`Segment`]s `(cell, t0, t1)` in ray order. The integrator's medium turns these
+//!   into majorant segments `(t0, t1, majorants)` for its trackers, which never see a
+//!   cell index.
 //! - [`TriangleBvh`] and [`InstanceBvh`]: bounding volume hierarchies (built in
 //!   parallel on the `obvhs` crate, which stays private to this crate) over all mesh
 //!   triangles, for nearest [`SurfaceHit`]s and shadow-ray occlusion, and over the
 //!   world boxes of volume instances, for the sorted list of instances a ray overlaps.
+
+#![warn(missing_docs)]
 
 pub mod bvh;
 pub mod dda;
@@ -21,5 +23,5 @@ pub mod majorant;
 
 pub use bvh::{INSTANCE_LINEAR_SCAN_MAX, InstanceBvh, SurfaceHit, TriangleBvh};
 pub use dda::{Dda, Segment};
-pub use macrocell::MacrocellGrid;
+pub use macrocell::{GridError, MacrocellGrid};
 pub use majorant::MajorantGrid;

@@ -33,25 +33,34 @@ pub enum Command {
 /// The inputs that describe one volume on the command line.
 #[derive(Args, Debug, Clone)]
 pub struct VolumeArgs {
-    /// A glTF scene (.gltf, .glb), a volume directory holding `volume.json`, or such a
-    /// manifest file.
+    /// A glTF scene (.gltf, .glb), a volume directory holding `volume.json` or such a
+    /// manifest, or a volume file: raw, NIfTI (.nii, .nii.gz), NRRD (.nrrd, .nhdr), VTK
+    /// (.vti, .vtk) or a TIFF stack (.tif, .tiff).
     pub scene: Option<PathBuf>,
-    /// A raw channel file (repeat for more channels of the same volume).
-    #[arg(long = "raw", value_name = "FILE")]
-    pub raw: Vec<PathBuf>,
-    /// Grid dimensions, overriding the raw file names.
+    /// More volume files after the first: their channels follow its channels.
+    #[arg(value_name = "FILE")]
+    pub more: Vec<PathBuf>,
+    /// A volume file of any supported format (repeat for more); every array or
+    /// component is one channel, in order. `--raw` is the same flag.
+    #[arg(long = "volume", visible_alias = "raw", value_name = "FILE")]
+    pub volumes: Vec<PathBuf>,
+    /// Grid dimensions of raw files, overriding their names.
     #[arg(long, value_name = "X,Y,Z", value_parser = parse_dims)]
     pub dims: Option<[u32; 3]>,
-    /// Voxel type, overriding the raw file names.
+    /// Voxel type of raw files, overriding their names.
     #[arg(long = "type", value_name = "T")]
     pub scalar_type: Option<String>,
-    /// Voxel spacing in world units.
+    /// Voxel spacing in world units (replaces a file's own spacing, with a warning).
     #[arg(long, value_name = "SX,SY,SZ", value_parser = parse_vec3, allow_hyphen_values = true)]
     pub spacing: Option<[f32; 3]>,
-    /// Macrocell edge length in voxels.
-    #[arg(long, value_name = "N", default_value_t = 8, value_parser = clap::value_parser!(u32).range(1..=4096))]
-    pub macrocell: u32,
+    /// Macrocell edge length in voxels, for every volume (over a scene's own
+    /// `macrocell_size`); default: the scene's, else 8.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=4096))]
+    pub macrocell: Option<u32>,
 }
+
+/// The macrocell size of volumes that set none and no `--macrocell` is given.
+pub const DEFAULT_MACROCELL: u32 = 8;
 
 /// What to render and how to look at it: shared by `render` and `bench`.
 #[derive(Args, Debug, Clone)]
@@ -155,6 +164,10 @@ pub struct RenderArgs {
     /// No progress bar, no summary line.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Progress on stderr: auto (a bar on a terminal, plain lines otherwise), bar,
+    /// plain (a line every few seconds with spp done, rate and ETA) or none.
+    #[arg(long, value_name = "MODE", default_value = "auto")]
+    pub progress: String,
 }
 
 /// `mdwt view`: what `render` takes, but for the output files.
@@ -204,9 +217,12 @@ pub struct BenchArgs {
 pub struct InfoArgs {
     #[command(flatten)]
     pub volume: VolumeArgs,
-    /// Transfer function per --raw channel (used for majorant statistics).
+    /// Transfer function per channel (used for majorant statistics).
     #[arg(long = "tf", value_name = "FILE")]
     pub tf: Vec<String>,
+    /// Print the report as one JSON document (for scripts and batch jobs).
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Parses `args`; on failure prints clap's first line (SPEC: one `error:` line) and

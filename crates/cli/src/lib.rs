@@ -1,12 +1,14 @@
 //! `mdwt-cli` is the top of mdwt's layers: the `mdwt` command. It parses arguments,
 //! loads inputs through `mdwt-io`, hands a scene and settings to `mdwt-integrator`'s
-//! [`Renderer`](mdwt_integrator::Renderer), shows progress and writes the result. It
-//! holds no rendering logic of its own.
+//! [`Renderer`](mdwt_integrator::Renderer), shows progress and writes the result;
+//! `mdwt bench` hands the scenes and settings to `mdwt-bench` instead. It holds no
+//! rendering or measuring logic of its own.
 
 mod args;
 mod bench_cmd;
 mod info_cmd;
 mod input;
+mod interrupt;
 mod progress;
 mod render_cmd;
 mod setup;
@@ -46,12 +48,12 @@ where
     };
     let result = match cli.command {
         args::Command::Render(a) => render_cmd::run(a),
-        args::Command::Info(a) => info_cmd::run(a),
-        args::Command::Bench(a) => bench_cmd::run(a),
-        args::Command::View(a) => view::run(a),
+        args::Command::Info(a) => info_cmd::run(a).map(|()| ExitCode::SUCCESS),
+        args::Command::Bench(a) => bench_cmd::run(a).map(|()| ExitCode::SUCCESS),
+        args::Command::View(a) => view::run(a).map(|()| ExitCode::SUCCESS),
     };
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(CliError(msg)) => {
             // One line, whatever the underlying error put in it.
             eprintln!("error: {}", msg.replace('\n', " "));

@@ -7,14 +7,16 @@
 //! and the in-memory [`Scene`] description that loaders (`mdwt-io`) produce and the
 //! renderer (`mdwt-integrator`) consumes. It depends on nothing of ours.
 
+#![warn(missing_docs)]
+
 pub mod camera;
 pub mod colormap;
 pub mod demo;
 pub mod image;
 pub mod light;
 pub mod math;
+pub mod memory;
 pub mod mesh;
-pub mod metrics;
 pub mod rng;
 pub mod scene;
 pub mod tf;

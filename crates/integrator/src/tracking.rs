@@ -64,13 +64,28 @@ pub(crate) fn track_segment(
     }
     let inv_m = 1.0 / m;
     let mut t = t0;
+    let mut stalled = 0u32;
     loop {
         let tc = t + *tau * inv_m;
         if tc >= t1 {
             *tau = ((tc - t1.max(t)) * m).max(0.0);
             return None;
         }
-        t = tc;
+        // A free path below half an ulp of `t` leaves `t` where it is. Now and then that
+        // is just a short draw, and the next one moves on; but in a dense medium far
+        // from the ray origin every draw is that short, and null collisions at one `t`
+        // would go on forever. After a run of them, step to the next float instead: it
+        // shortens no path by more than an ulp, and never happens in ordinary scenes
+        // (whose images stay bit for bit what they were).
+        if tc > t {
+            t = tc;
+            stalled = 0;
+        } else if stalled < MAX_STALLS {
+            stalled += 1;
+        } else {
+            t = next_up(t);
+            stalled = 0;
+        }
         *tau = rng.exponential();
         if collide(t, rng) == Event::Stop {
             return Some(t);
@@ -99,6 +114,21 @@ pub(crate) fn sample_t_maj(
     None
 }
 
+/// Tentative collisions in a row at one `t` before the loop forces `t` forward: far
+/// more than chance produces in an ordinary scene (each needs an optical depth drawn
+/// below `m·t·2⁻²⁴`), few enough to cost nothing where every draw stalls.
+const MAX_STALLS: u32 = 16;
+
+/// The smallest float above `t ≥ 0`.
+#[inline]
+fn next_up(t: f32) -> f32 {
+    if t == 0.0 {
+        f32::from_bits(1)
+    } else {
+        f32::from_bits(t.to_bits() + 1)
+    }
+}
+
 /// The null-collision test: a tentative collision under majorant `m` with extinction
 /// `sigma` is real with probability `sigma / m`.
 #[inline(always)]
@@ -114,6 +144,28 @@ pub(crate) fn is_real(sigma: f32, m: f32, rng: &mut Rng, counters: &mut Counters
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A segment far from the origin under a majorant whose free paths are far below
+    /// an ulp of `t`, with no real collision: the loop must still leave the segment.
+    #[test]
+    fn a_clock_that_cannot_advance_t_still_crosses_its_segment() {
+        let (t0, t1) = (1.0e6f32, 1.0e6 + 4.0);
+        let mut tau = 1.0;
+        let mut rng = Rng::new(3, 4);
+        let mut calls = 0u32;
+        let stopped = track_segment(&mut tau, t0, t1, 1.0e9, &mut rng, |_, _| {
+            calls += 1;
+            Event::Null
+        });
+        assert_eq!(stopped, None);
+        // 4 units at an ulp of 0.0625 are 64 forced steps, each after a run of stalls.
+        assert!(
+            calls <= 64 * (MAX_STALLS + 1),
+            "{calls} tentative collisions"
+        );
+        assert_eq!(next_up(0.0), f32::from_bits(1));
+        assert!(next_up(1.0) > 1.0);
+    }
 
     /// Homogeneous medium split into many segments of varying majorant ≥ σ: the first
     /// real collision must be Exp(σ) distributed whatever the segmentation.

@@ -1,5 +1,6 @@
 //! Closed-form checks: homogeneous boxes, where every method's expectation is known.
 
+use crate::util::render_pixel;
 use glam::{UVec3, Vec3};
 use mdwt_core::{Camera, Channel, Scene, TransferFunction, Volume, VoxelData};
 use mdwt_integrator::{Method, RenderSettings, Renderer};
@@ -11,7 +12,7 @@ fn scene(alphas: &[f32], colors: &[[f32; 3]], spacing: Vec3) -> (Scene, f32) {
     let dims = UVec3::new(4, 4, 10);
     let channels = alphas
         .iter()
-        .map(|_| Arc::new(Channel::new("c", dims, VoxelData::F32(vec![0.5; 160])).unwrap()))
+        .map(|_| Arc::new(Channel::new("c", dims, VoxelData::F32(vec![0.5; 160].into())).unwrap()))
         .collect();
     let volume = Arc::new(Volume::new(dims, spacing, channels).unwrap());
     let tfs = alphas
@@ -46,9 +47,7 @@ fn render(scene: &Scene, method: Method, spp: u32, bg: Vec3) -> ([f64; 4], [f64;
         macrocell_size: 3,
         ..RenderSettings::default()
     };
-    let mut r = Renderer::new(scene, settings).unwrap();
-    r.render();
-    r.pixel_statistics(0, 0)
+    render_pixel(scene, settings)
 }
 
 fn assert_close(what: &str, (mean, se): ([f64; 4], [f64; 4]), expect: [f64; 4]) {

@@ -41,7 +41,13 @@ pub fn run(a: ViewerArgs) -> Result<(), CliError> {
             "cannot open a window: no display (neither DISPLAY nor WAYLAND_DISPLAY is set)".into(),
         ));
     }
-    for path in a.volume.scene.iter().chain(&a.volume.raw) {
+    let volume = &a.volume;
+    for path in volume
+        .scene
+        .iter()
+        .chain(&volume.more)
+        .chain(&volume.volumes)
+    {
         std::fs::metadata(path).map_err(|e| CliError(format!("{}: {e}", path.display())))?;
     }
     let label = label(&a.volume);
@@ -77,17 +83,18 @@ pub fn run(a: ViewerArgs) -> Result<(), CliError> {
     window::run(label, size, method, prepare, options)
 }
 
-/// What the title calls the input, as `mdwt render`'s messages do.
+/// What the title calls the input, as `mdwt render`'s messages do: the volume files,
+/// else the scene or manifest.
 fn label(volume: &VolumeArgs) -> String {
+    let files = crate::input::volume_files(volume);
     match &volume.scene {
-        Some(p) => p.display().to_string(),
-        None if volume.raw.is_empty() => "built-in demo scene".into(),
-        None => volume
-            .raw
+        _ if !files.is_empty() => files
             .iter()
             .map(|p| p.display().to_string())
             .collect::<Vec<_>>()
             .join(", "),
+        Some(p) => p.display().to_string(),
+        None => "built-in demo scene".into(),
     }
 }
 

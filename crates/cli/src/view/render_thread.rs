@@ -389,10 +389,7 @@ impl RenderLoop {
                     channel,
                     tf,
                 } => r.set_transfer_function(*instance, *channel, tf.clone()),
-                Command::Method(m) => {
-                    r.set_method(*m);
-                    Ok(())
-                }
+                Command::Method(m) => r.set_method(*m),
                 Command::Resize(w, h) => r.resize(*w, *h),
             };
             match result {
@@ -557,7 +554,7 @@ mod tests {
                 }
             }
         }
-        let ch = Arc::new(Channel::new("ball", dims, VoxelData::F32(v)).unwrap());
+        let ch = Arc::new(Channel::new("ball", dims, VoxelData::F32(v.into())).unwrap());
         let vol = Arc::new(Volume::new(dims, Vec3::ONE, vec![ch]).unwrap());
         let tf = TransferFunction::new(vec![[0.0, 0.9, 0.5, 0.2]], vec![[0.0, 0.0], [1.0, 0.7]]);
         Scene::from_volume(vol, vec![tf])

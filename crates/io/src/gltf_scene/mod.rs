@@ -9,7 +9,9 @@
 //!
 //! - **Volume instances**: every node carrying the `MDWT_volume` extension (a
 //!   [`VolumeSpec`], URIs relative to the glTF file) becomes a [`VolumeInstance`] whose
-//!   transform is the node's world transform and whose unit distance is the
+//!   transform is the node's world transform composed with the placement the files
+//!   give their voxels (a NIfTI sform, NRRD space directions; the identity for raw
+//!   files), and whose unit distance is the
 //!   extension's `unit_distance` (in the volume's own units). One [`ChannelCache`]
 //!   serves the whole scene, so a raw file used by several nodes is read once, and
 //!   nodes whose channels, dims and spacing agree share one `Arc<Volume>` (and hence
