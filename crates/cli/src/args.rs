@@ -240,7 +240,9 @@ where
                 ExitCode::SUCCESS
             }
             ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
-                eprintln!("error: missing command: render, info or bench (see `mdwt --help`)");
+                eprintln!(
+                    "error: missing command: render, view, info or bench (see `mdwt --help`)"
+                );
                 ExitCode::from(2)
             }
             _ => {

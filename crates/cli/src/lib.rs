@@ -1,8 +1,9 @@
 //! `mdwt-cli` is the top of mdwt's layers: the `mdwt` command. It parses arguments,
 //! loads inputs through `mdwt-io`, hands a scene and settings to `mdwt-integrator`'s
 //! [`Renderer`](mdwt_integrator::Renderer), shows progress and writes the result;
-//! `mdwt bench` hands the scenes and settings to `mdwt-bench` instead. It holds no
-//! rendering or measuring logic of its own.
+//! `mdwt bench` hands the scenes and settings to `mdwt-bench` instead, and `mdwt view`
+//! drives a live `Renderer` from a window (winit, softbuffer). It holds no rendering
+//! or measuring logic of its own.
 
 mod args;
 mod bench_cmd;
