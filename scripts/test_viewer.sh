@@ -363,13 +363,21 @@ ticks = sorted(float(w[1].split("=")[1]) for t, w in log if w[0] == "tick" and t
 if ticks:
     print(f"test_viewer: measured: the window's 250 ms timer woke late by median "
           f"{ticks[len(ticks) // 2]:.1f} ms, max {ticks[-1]:.1f} ms over {len(ticks)} wake-ups while passes ran")
+# Each motion's own camera: the first motion event the window handled after the
+# xdotool command started, the command it sent next, and the first frame presented
+# that reflects that command (`input` at least its sequence number).
 lat, after_return = [], []
 for s, e in calls:
-    gen_then = max((int(kv["gen"]) for t, kv in presents if t <= s), default=0)
-    later = [t for t, kv in presents if t > s and int(kv["gen"]) > gen_then]
-    if later:
-        lat.append((later[0] - s) * 1e3)
-        after_return.append(max(0.0, later[0] - e) * 1e3)
+    ev = next((i for i, (t, w) in enumerate(log) if t >= s and w[:2] == ["event", "motion"]), None)
+    if ev is None:
+        continue
+    seq = next((int(w[1].split("=")[1]) for t, w in log[ev:] if w[0] == "input" and w[-1] == "camera"), None)
+    if seq is None:
+        continue
+    shown = next((t for t, kv in presents if t >= s and int(kv["input"]) >= seq), None)
+    if shown is not None:
+        lat.append((shown - s) * 1e3)
+        after_return.append(max(0.0, shown - e) * 1e3)
 if lat:
     lat.sort()
     previews = sum(1 for t, kv in presents if kv["preview_block"] != "0")

@@ -17,7 +17,7 @@ use std::time::Duration;
 pub const MAX_PASS_SPP: u32 = 4096;
 
 /// The share of the target the first pass of a view aims at.
-const FIRST_PASS_SHARE: f64 = 0.25;
+pub const FIRST_PASS_SHARE: f64 = 0.25;
 
 /// Weight of the newest measurement in the smoothed time per sample.
 const SMOOTHING: f64 = 0.35;

@@ -9,16 +9,17 @@
 //! abort it (only quitting does), so that a continuous drag still shows a new picture
 //! after every pass; and a frame is published only once every pixel has a sample.
 //!
-//! When one sample per pixel takes longer than the pass target (a big image, a big
-//! volume, a busy machine), a new view is first shown as a coarse preview
-//! ([`Renderer::preview_into`]: one sample per block of pixels, sized to take about
-//! half the target), and the full pass that follows may then be aborted by the next
-//! input: a drag shows previews at a steady rate, and refines once it stops.
+//! When one sample per pixel takes longer than the first pass of a view aims at (a
+//! quarter of the pass target: a big image, a big volume, a busy machine), a new view
+//! is first shown as a coarse preview ([`Renderer::preview_into`]: one sample per
+//! block of pixels, sized to take about half the target), and the full pass that
+//! follows may then be aborted by the next input: a drag shows previews at a steady
+//! rate, and refines once it stops.
 //!
 //! Commands that arrive together are coalesced: of several cameras (lights, methods,
 //! sizes, or TFs of one channel) only the last is applied.
 
-use super::pacing::Pacer;
+use super::pacing::{FIRST_PASS_SHARE, Pacer};
 use mdwt_core::{Aabb, Camera, Light, TransferFunction};
 use mdwt_integrator::{AbortHandle, Method, PassOutcome, Renderer};
 use std::path::{Path, PathBuf};
@@ -448,12 +449,15 @@ impl RenderLoop {
         }
     }
 
-    /// The preview block size for a new view, if a full sample per pixel takes longer
-    /// than the pass target: the preview takes about half the target.
+    /// The preview block size for a new view, if one sample per pixel takes longer
+    /// than the first pass of a view aims at ([`FIRST_PASS_SHARE`] of the target): a
+    /// first pass that cannot be aborted would then keep the next input waiting. The
+    /// preview takes about half the target, and at most a quarter of a sample per
+    /// pixel.
     fn preview_block(&self) -> Option<u32> {
         let per_spp = self.pacer.seconds_per_spp()?;
         let target = self.options.pass_target.as_secs_f64();
-        if per_spp <= target {
+        if per_spp <= target * FIRST_PASS_SHARE {
             return None;
         }
         let block = (per_spp / (0.5 * target)).sqrt().ceil();
@@ -831,6 +835,22 @@ mod tests {
         let seq = frame(&h).seq;
         h.looper.step();
         assert_eq!(frame(&h).seq, seq + 1, "only the pass was published");
+    }
+
+    #[test]
+    fn previews_start_where_a_sample_outlasts_the_first_pass_budget() {
+        let mut h = harness(1000);
+        let block_after = |h: &mut Harness, ms: u64| {
+            h.looper.pacer = Pacer::new(Duration::from_millis(30));
+            h.looper.pacer.record(1, Duration::from_millis(ms));
+            h.looper.preview_block()
+        };
+        // The first pass of a view aims at 7.5 ms of the 30 ms target.
+        assert_eq!(block_after(&mut h, 5), None);
+        assert_eq!(block_after(&mut h, 20), Some(2));
+        // One sample per 9 × 9 pixels of a 1 s sample: 12 ms.
+        assert_eq!(block_after(&mut h, 1000), Some(9));
+        assert_eq!(block_after(&mut h, 100_000), Some(MAX_PREVIEW_BLOCK));
     }
 
     #[test]
