@@ -57,7 +57,7 @@ pub struct VolumeArgs {
 }
 
 /// The macrocell size of volumes that set none and no `--macrocell` is given.
-pub const DEFAULT_MACROCELL: u32 = 8;
+pub const DEFAULT_MACROCELL: u32 = mdwt_setup::DEFAULT_MACROCELL;
 
 /// What to render and how to look at it: shared by `render` and `bench`.
 #[derive(Args, Debug, Clone)]
@@ -74,7 +74,7 @@ pub struct ViewArgs {
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
     pub height: Option<u32>,
     /// Samples per pixel.
-    #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..))]
+    #[arg(long, default_value_t = mdwt_setup::DEFAULT_SPP, value_parser = clap::value_parser!(u32).range(1..))]
     pub spp: u32,
     /// Camera: eye, target, up and vertical field of view in degrees.
     #[arg(long, value_name = "EX,EY,EZ,TX,TY,TZ,UX,UY,UZ,FOVY_DEG", value_parser = parse_camera, allow_hyphen_values = true)]

@@ -6,7 +6,7 @@ use crate::interrupt::{self, Interrupts};
 use crate::progress::{self, Progress};
 use crate::setup;
 use mdwt_core::image::Layer;
-use mdwt_integrator::{Aovs, Renderer};
+use mdwt_integrator::Renderer;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -31,7 +31,7 @@ pub fn run(a: RenderArgs) -> Result<ExitCode, CliError> {
         }
     }
     let mut settings = setup::settings(&a.volume, &a.view, method)?;
-    settings.aovs = aovs(&a.aov)?;
+    settings.aovs = mdwt_setup::parse_aovs(&a.aov, mdwt_setup::Naming::Flags)?;
     let input = setup::scene(&a.volume, &a.view)?;
     (settings.width, settings.height) = setup::image_size(&a.view, &input.scene);
     if !a.quiet {
@@ -129,23 +129,6 @@ pub fn run(a: RenderArgs) -> Result<ExitCode, CliError> {
         );
     }
     Ok(ExitCode::SUCCESS)
-}
-
-fn aovs(names: &[String]) -> Result<Aovs, CliError> {
-    let mut a = Aovs::default();
-    for n in names {
-        match n.as_str() {
-            "depth" => a.depth = true,
-            "channel" => a.channel = true,
-            "samples" => a.samples = true,
-            other => {
-                return Err(CliError(format!(
-                    "--aov: unknown layer `{other}` (accepted: depth, channel, samples)"
-                )));
-            }
-        }
-    }
-    Ok(a)
 }
 
 fn is_png(path: &Path) -> bool {
