@@ -388,10 +388,11 @@ pub fn resolve_tf(spec: &TfSpec, index: usize, naming: Naming) -> Result<TfLoad,
     }
 }
 
-/// What messages call the `index`th transfer function: its argument, or its place.
+/// What messages call the `index`th transfer function: its argument on the command
+/// line, its place in the list otherwise.
 fn tf_label(spec: &TfSpec, index: usize, naming: Naming) -> String {
-    match spec {
-        TfSpec::Arg(arg) => arg.clone(),
+    match (spec, naming) {
+        (TfSpec::Arg(arg), Naming::Flags) => arg.clone(),
         _ => format!("{}[{index}]", naming.option("tf")),
     }
 }

@@ -26,6 +26,7 @@ impl Naming {
                 "type" => "dtype".into(),
                 "tf" => "tfs".into(),
                 "light" => "lights".into(),
+                "aov" => "aovs".into(),
                 other => other.replace('-', "_"),
             },
         }
