@@ -13,8 +13,10 @@ pub enum Naming {
     /// `--spacing`, `--tf`, `--type`: the `mdwt` command.
     #[default]
     Flags,
-    /// `spacing`, `tfs`, `dtype`: Python keyword arguments and C fields.
+    /// `spacing`, `tfs`, `dtype`: Python keyword arguments.
     Keywords,
+    /// `spacing`, `tfs`, `scalar_type`: the fields of the C library's structs.
+    Fields,
 }
 
 impl Naming {
@@ -22,8 +24,9 @@ impl Naming {
     pub fn option(self, flag: &str) -> String {
         match self {
             Naming::Flags => format!("--{flag}"),
-            Naming::Keywords => match flag {
-                "type" => "dtype".into(),
+            Naming::Keywords | Naming::Fields => match flag {
+                "type" if self == Naming::Keywords => "dtype".into(),
+                "type" => "scalar_type".into(),
                 "tf" => "tfs".into(),
                 "light" => "lights".into(),
                 "aov" => "aovs".into(),
@@ -36,7 +39,7 @@ impl Naming {
     pub(crate) fn files(self) -> &'static str {
         match self {
             Naming::Flags => "volume files (--volume, --raw)",
-            Naming::Keywords => "volume files",
+            Naming::Keywords | Naming::Fields => "volume files",
         }
     }
 
@@ -44,7 +47,7 @@ impl Naming {
     pub(crate) fn the_files(self) -> &'static str {
         match self {
             Naming::Flags => "the --volume/--raw files",
-            Naming::Keywords => "the volume files",
+            Naming::Keywords | Naming::Fields => "the volume files",
         }
     }
 }
@@ -232,6 +235,8 @@ mod tests {
         assert_eq!(Naming::Keywords.option("unit-distance"), "unit_distance");
         assert_eq!(Naming::Keywords.option("type"), "dtype");
         assert_eq!(Naming::Keywords.option("tf"), "tfs");
+        assert_eq!(Naming::Fields.option("type"), "scalar_type");
+        assert_eq!(Naming::Fields.option("light"), "lights");
         let e = parse_method("fast", Naming::Keywords)
             .unwrap_err()
             .to_string();
