@@ -5,7 +5,9 @@ import numpy as np
 import pytest
 
 import mdwt
-from conftest import BRAIN_DIR, BRAIN_NII, BRAIN_RAW
+from conftest import BRAIN_DIR, BRAIN_NII, BRAIN_RAW, REPO
+
+SCENE = REPO / "examples" / "scenes" / "brain-on-plane.gltf"
 
 CAMERA = ((-260, 300, 230), (99, 117, 95), (0, 0, 1), 30)
 CAMERA_FLAG = "-260,300,230,99,117,95,0,0,1,30"
@@ -23,6 +25,8 @@ CASES = {
         [BRAIN_DIR],
         ["--width", 36, "--spp", 2, "--method", "ndda", "--background", "0.1,0.2,0.3"],
         dict(width=36, spp=2, method="ndda", background=(0.1, 0.2, 0.3))),
+    "glTF scene with surfaces, its lights auto-exposed": (
+        [SCENE], ["--width", 40, "--spp", 2, "--seed", 3], dict(width=40, spp=2, seed=3)),
     "raw file, spacing, marcher, unit distance": (
         [BRAIN_RAW],
         ["--width", 32, "--spp", 1, "--spacing", "2,2,2", "--method", "rm-mix",
