@@ -165,7 +165,7 @@ impl PyRenderer {
         };
         if let Some(e) = interrupted {
             // Clear an abort the pass may not have seen, so the next pass runs.
-            if let Ok(mut r) = self.inner.lock() {
+            if let Ok(mut r) = self.inner.lock_py_attached(py) {
                 r.render_pass(0);
             }
             return Err(e);
