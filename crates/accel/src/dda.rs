@@ -19,16 +19,30 @@ pub struct Segment {
 /// the grid (voxel units: the grid box is `[0, cells·cell_size]`, clipped by the
 /// caller's `[t_begin, t_end]`). The ray direction need not be normalised: `t` is the
 /// caller's parameter, shared with every other space the ray is traced in.
+///
+/// A step costs a three-way comparison, one multiply-add and a few integer
+/// additions: the linear cell index moves by a precomputed stride, the next face
+/// crossing is recomputed from the face coordinate (kept exactly, as a multiple of the
+/// cell size) so long rays do not drift, and leaving the grid on an axis is a
+/// comparison with a precomputed stop index.
 #[derive(Clone, Debug)]
 pub struct Dda {
+    /// Parameter at which the ray leaves the current cell through each axis' face
+    /// (∞ on an axis the ray is parallel to).
+    t_next: Vec3,
+    /// Grid coordinate of the face the ray leaves through next on each axis.
+    face: Vec3,
+    /// `±cell_size` (0 when parallel): the face coordinate's step.
+    face_step: Vec3,
     origin: Vec3,
     inv_dir: Vec3,
     cell: IVec3,
     step: IVec3,
-    /// Parameter at which the ray leaves the current cell through each axis' face.
-    t_next: Vec3,
-    cells: IVec3,
-    cell_size: f32,
+    /// The cell index on each axis at which the ray has left the grid.
+    stop: IVec3,
+    /// Linear index of `cell`, and its change per step on each axis.
+    linear: i32,
+    stride: IVec3,
     t: f32,
     t_end: f32,
 }
@@ -37,6 +51,7 @@ impl Dda {
     /// Starts a traversal of the interval `[t_begin, t_end]` of `origin + t·dir`.
     /// The interval should lie inside the grid box; points that rounding puts just
     /// outside are clamped into the boundary cells.
+    #[inline]
     pub fn new(
         origin: Vec3,
         dir: Vec3,
@@ -48,37 +63,37 @@ impl Dda {
         let cells = cells.as_ivec3();
         let inv_dir = dir.recip();
         let p = origin + dir * t_begin;
+        // Truncation is floor for the non-negative values left after `max` (and maps
+        // NaN to 0): no call to a library `floor` on targets without SSE4.1.
         let cell = (p / cell_size)
-            .floor()
+            .max(Vec3::ZERO)
             .as_ivec3()
-            .clamp(IVec3::ZERO, cells - 1);
+            .min(cells - 1);
         let step = IVec3::new(sign(dir.x), sign(dir.y), sign(dir.z));
-        let mut dda = Self {
+        let up = step.cmpgt(IVec3::ZERO);
+        let face = (cell + IVec3::select(up, IVec3::ONE, IVec3::ZERO)).as_vec3() * cell_size;
+        let face_step = step.as_vec3() * cell_size;
+        let t_next = Vec3::select(
+            step.cmpeq(IVec3::ZERO),
+            Vec3::INFINITY,
+            (face - origin) * inv_dir,
+        );
+        let stop = IVec3::select(up, cells, IVec3::splat(-1));
+        let stride = IVec3::new(1, cells.x, cells.x * cells.y) * step;
+        Self {
+            t_next,
+            face,
+            face_step,
             origin,
             inv_dir,
+            linear: cell.x + cells.x * (cell.y + cells.y * cell.z),
             cell,
             step,
-            t_next: Vec3::ZERO,
-            cells,
-            cell_size,
+            stop,
+            stride,
             t: t_begin,
             t_end,
-        };
-        dda.t_next = Vec3::new(dda.exit_t(0), dda.exit_t(1), dda.exit_t(2));
-        dda
-    }
-
-    /// Parameter of the current cell's exit face on `axis` (∞ when the ray is parallel).
-    #[inline(always)]
-    fn exit_t(&self, axis: usize) -> f32 {
-        let s = self.step[axis];
-        if s == 0 {
-            return f32::INFINITY;
         }
-        // Recomputed from the cell index rather than accumulated, so long rays do not
-        // drift away from the true face crossings.
-        let face = (self.cell[axis] + (s > 0) as i32) as f32 * self.cell_size;
-        (face - self.origin[axis]) * self.inv_dir[axis]
     }
 
     /// The cell the traversal is in.
@@ -92,33 +107,45 @@ fn sign(x: f32) -> i32 {
     (x > 0.0) as i32 - (x < 0.0) as i32
 }
 
+/// Steps the traversal over the face of one axis (`x`, `y` or `z`).
+macro_rules! step_axis {
+    ($s:ident, $a:ident) => {{
+        let t0 = $s.t;
+        let t1 = $s.t_next.$a.min($s.t_end).max(t0);
+        let cell = $s.linear as u32;
+        $s.t = t1;
+        $s.cell.$a += $s.step.$a;
+        $s.linear += $s.stride.$a;
+        $s.face.$a += $s.face_step.$a;
+        $s.t_next.$a = ($s.face.$a - $s.origin.$a) * $s.inv_dir.$a;
+        if $s.cell.$a == $s.stop.$a {
+            // Left the grid: this is the last segment.
+            $s.t_end = t1;
+        }
+        Some(Segment { cell, t0, t1 })
+    }};
+}
+
 impl Iterator for Dda {
     type Item = Segment;
 
     #[inline(always)]
     fn next(&mut self) -> Option<Segment> {
-        if self.t >= self.t_end
-            || self.cell.cmplt(IVec3::ZERO).any()
-            || self.cell.cmpge(self.cells).any()
-        {
+        if self.t >= self.t_end {
             return None;
         }
         let tn = self.t_next;
-        let axis = if tn.x < tn.y {
-            if tn.x < tn.z { 0 } else { 2 }
+        if tn.x < tn.y {
+            if tn.x < tn.z {
+                step_axis!(self, x)
+            } else {
+                step_axis!(self, z)
+            }
         } else if tn.y < tn.z {
-            1
+            step_axis!(self, y)
         } else {
-            2
-        };
-        let t0 = self.t;
-        let t1 = tn[axis].clamp(t0, self.t_end);
-        let c = self.cell;
-        let cell = (c.x + self.cells.x * (c.y + self.cells.y * c.z)) as u32;
-        self.t = t1;
-        self.cell[axis] += self.step[axis];
-        self.t_next[axis] = self.exit_t(axis);
-        Some(Segment { cell, t0, t1 })
+            step_axis!(self, z)
+        }
     }
 }
 
