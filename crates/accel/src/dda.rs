@@ -65,10 +65,7 @@ impl Dda {
         let p = origin + dir * t_begin;
         // Truncation is floor for the non-negative values left after `max` (and maps
         // NaN to 0): no call to a library `floor` on targets without SSE4.1.
-        let cell = (p / cell_size)
-            .max(Vec3::ZERO)
-            .as_ivec3()
-            .min(cells - 1);
+        let cell = (p / cell_size).max(Vec3::ZERO).as_ivec3().min(cells - 1);
         let step = IVec3::new(sign(dir.x), sign(dir.y), sign(dir.z));
         let up = step.cmpgt(IVec3::ZERO);
         let face = (cell + IVec3::select(up, IVec3::ONE, IVec3::ZERO)).as_vec3() * cell_size;
@@ -111,7 +108,11 @@ fn sign(x: f32) -> i32 {
 macro_rules! step_axis {
     ($s:ident, $a:ident) => {{
         let t0 = $s.t;
-        let t1 = $s.t_next.$a.min($s.t_end).max(t0);
+        // `min(t_end).max(t0)` by comparisons: the same values (a NaN crossing gives
+        // t_end), without the NaN-propagation sequences of f32::min/max.
+        let tn = $s.t_next.$a;
+        let t1 = if tn < $s.t_end { tn } else { $s.t_end };
+        let t1 = if t1 > t0 { t1 } else { t0 };
         let cell = $s.linear as u32;
         $s.t = t1;
         $s.cell.$a += $s.step.$a;
