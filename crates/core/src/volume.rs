@@ -446,7 +446,8 @@ fn lerp(a: f32, b: f32, w: f32) -> f32 {
 fn trilinear<T: Voxel>(v: &[T], dims: UVec3, q: Vec3) -> f32 {
     let max = (dims - 1).as_vec3();
     let u = (q - 0.5).clamp(Vec3::ZERO, max);
-    let i0 = u.floor().as_uvec3().min(dims - 1);
+    // `u ≥ 0`, so truncation is floor: no library call on targets without SSE4.1.
+    let i0 = u.as_uvec3().min(dims - 1);
     let i1 = (i0 + 1).min(dims - 1);
     let w = u - i0.as_vec3();
     let (nx, nxy) = (dims.x as usize, dims.x as usize * dims.y as usize);
