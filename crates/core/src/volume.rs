@@ -448,17 +448,23 @@ fn trilinear<T: Voxel>(v: &[T], dims: UVec3, q: Vec3) -> f32 {
     let u = (q - 0.5).clamp(Vec3::ZERO, max);
     // `u ≥ 0`, so truncation is floor: no library call on targets without SSE4.1.
     let i0 = u.as_uvec3().min(dims - 1);
-    let i1 = (i0 + 1).min(dims - 1);
     let w = u - i0.as_vec3();
     let (nx, nxy) = (dims.x as usize, dims.x as usize * dims.y as usize);
-    let (x0, x1) = (i0.x as usize, i1.x as usize);
-    let (y0, y1) = (i0.y as usize * nx, i1.y as usize * nx);
-    let (z0, z1) = (i0.z as usize * nxy, i1.z as usize * nxy);
-    let f = |i: usize| v[i].to_f32();
-    let c00 = lerp(f(x0 + y0 + z0), f(x1 + y0 + z0), w.x);
-    let c10 = lerp(f(x0 + y1 + z0), f(x1 + y1 + z0), w.x);
-    let c01 = lerp(f(x0 + y0 + z1), f(x1 + y0 + z1), w.x);
-    let c11 = lerp(f(x0 + y1 + z1), f(x1 + y1 + z1), w.x);
+    // The stencil as a base index and three offsets (0 at the far edge, which clamps).
+    let base = i0.x as usize + i0.y as usize * nx + i0.z as usize * nxy;
+    let dx = (i0.x + 1 < dims.x) as usize;
+    let dy = if i0.y + 1 < dims.y { nx } else { 0 };
+    let dz = if i0.z + 1 < dims.z { nxy } else { 0 };
+    // One bounds check for the stencil's last voxel instead of eight; `i0 < dims` and
+    // `v.len() = X·Y·Z` (checked when the channel is made) keep it from failing.
+    let last = base + dx + dy + dz;
+    assert!(last < v.len(), "stencil outside the channel");
+    // SAFETY: every index below is at most `last`, which is in bounds.
+    let f = |i: usize| unsafe { v.get_unchecked(i) }.to_f32();
+    let c00 = lerp(f(base), f(base + dx), w.x);
+    let c10 = lerp(f(base + dy), f(base + dy + dx), w.x);
+    let c01 = lerp(f(base + dz), f(base + dz + dx), w.x);
+    let c11 = lerp(f(base + dz + dy), f(last), w.x);
     lerp(lerp(c00, c10, w.y), lerp(c01, c11, w.y), w.z)
 }
 
