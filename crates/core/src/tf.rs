@@ -265,7 +265,14 @@ pub struct BakedTf {
     scale: f32,
     sigma: Box<[f32; TABLE_LEN]>,
     color: Box<[[f32; 3]; TABLE_LEN]>,
+    /// `sigma_max[k][i]` = max of `sigma[i .. i + 2^k]` (a sparse table), so that
+    /// [`max_sigma`](Self::max_sigma) over any index range is two lookups, whatever
+    /// the width of a cell's value range.
+    sigma_max: Box<[[f32; TABLE_LEN]; MAX_LEVELS]>,
 }
+
+/// Levels of the sparse table: `2^(MAX_LEVELS − 1) ≥ TABLE_LEN`.
+const MAX_LEVELS: usize = 12;
 
 impl BakedTf {
     /// Bakes `tf` for a channel whose finite values span `range` (used for the default
@@ -289,11 +296,24 @@ impl BakedTf {
             let c = tf.color_at(x);
             color[i] = [c[0] as f32, c[1] as f32, c[2] as f32];
         }
+        let mut sigma_max = Box::new([[0.0f32; TABLE_LEN]; MAX_LEVELS]);
+        sigma_max[0] = *sigma;
+        for k in 1..MAX_LEVELS {
+            let half = 1 << (k - 1);
+            for i in 0..TABLE_LEN {
+                let (a, b) = (
+                    sigma_max[k - 1][i],
+                    sigma_max[k - 1][(i + half).min(TABLE_LEN - 1)],
+                );
+                sigma_max[k][i] = a.max(b);
+            }
+        }
         Self {
             d0: d0 as f32,
             scale,
             sigma,
             color,
+            sigma_max,
         }
     }
 
@@ -344,7 +364,13 @@ impl BakedTf {
         let pad = 16.0 * f32::EPSILON * lo.abs().max(hi.abs());
         let u0 = self.table_coord(lo - pad).floor() as usize;
         let u1 = (self.table_coord(hi + pad).ceil() as usize).min(TABLE_INTERVALS);
-        self.sigma[u0..=u1].iter().fold(0.0f32, |m, &s| m.max(s))
+        if u1 < u0 {
+            return 0.0;
+        }
+        // Two overlapping power-of-two windows cover [u0, u1].
+        let k = (usize::BITS - 1 - (u1 - u0 + 1).leading_zeros()) as usize;
+        let t = &self.sigma_max[k];
+        t[u0].max(t[u1 + 1 - (1 << k)]).max(0.0)
     }
 
     /// The largest extinction anywhere in the table.
@@ -401,6 +427,32 @@ mod tests {
         assert!(b.max_sigma(14.0, 16.0) >= 4.0 * 0.6);
         assert_eq!(b.max_sigma(3.0, 2.0), 0.0);
         assert!((b.color(20.0) - Vec3::X).length() < 1e-6);
+    }
+
+    #[test]
+    fn max_sigma_is_the_table_maximum_over_the_range() {
+        let t = TransferFunction::new(
+            vec![[0.0, 1.0, 1.0, 1.0]],
+            vec![
+                [0.0, 0.3],
+                [0.2, 0.9],
+                [0.21, 0.0],
+                [0.6, 0.0],
+                [0.8, 0.5],
+                [1.0, 0.1],
+            ],
+        );
+        let b = BakedTf::new(&t, None, 1.0);
+        let mut rng = crate::Rng::new(5, 1);
+        for _ in 0..2000 {
+            let (x, y) = (rng.next_f32() * 1.2 - 0.1, rng.next_f32() * 1.2 - 0.1);
+            let (lo, hi) = (x.min(y), x.max(y));
+            let pad = 16.0 * f32::EPSILON * lo.abs().max(hi.abs());
+            let u0 = b.table_coord(lo - pad).floor() as usize;
+            let u1 = (b.table_coord(hi + pad).ceil() as usize).min(TABLE_INTERVALS);
+            let brute = b.sigma[u0..=u1].iter().fold(0.0f32, |m, &s| m.max(s));
+            assert_eq!(b.max_sigma(lo, hi), brute, "[{lo}, {hi}]");
+        }
     }
 
     #[test]
