@@ -402,18 +402,64 @@ impl Channel {
     }
 }
 
-fn scan<T: Voxel>(v: &[T]) -> (Option<ValueRange>, u64) {
-    let (mut lo, mut hi, mut bad) = (f64::INFINITY, f64::NEG_INFINITY, 0u64);
-    for &x in v {
-        let x = x.to_f64();
-        if T::FLOAT && !x.is_finite() {
-            bad += 1;
-            continue;
+/// The finite range and non-finite count of `v`, with the vector instructions the CPU
+/// has (AVX2 where available: the lane-wise loop below is 4 to 8 times shorter).
+fn scan<T: Voxel + PartialOrd>(v: &[T]) -> (Option<ValueRange>, u64) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        #[target_feature(enable = "avx2")]
+        fn scan_avx2<T: Voxel + PartialOrd>(v: &[T]) -> (Option<ValueRange>, u64) {
+            scan_lanes(v)
         }
-        lo = lo.min(x);
-        hi = hi.max(x);
+        // SAFETY: the CPU has AVX2 (checked just above).
+        return unsafe { scan_avx2(v) };
     }
-    ((lo <= hi).then_some(ValueRange { min: lo, max: hi }), bad)
+    scan_lanes(v)
+}
+
+#[inline(always)]
+fn scan_lanes<T: Voxel + PartialOrd>(v: &[T]) -> (Option<ValueRange>, u64) {
+    let finite = |x: T| {
+        !T::FLOAT
+            || if std::mem::size_of::<T>() == 8 {
+                x.to_f64().is_finite()
+            } else {
+                x.to_f32().is_finite()
+            }
+    };
+    let Some(first) = v.iter().position(|&x| finite(x)) else {
+        return (None, v.len() as u64);
+    };
+    // Lane-wise accumulators in the stored type, started at a finite value: each
+    // lane's min/max is a plain select the compiler vectorises (a single NaN-aware
+    // f64 accumulator is a serial chain of conversions and compares).
+    const L: usize = 16;
+    let (mut lo, mut hi, mut bad) = ([v[first]; L], [v[first]; L], [0u64; L]);
+    let rest = &v[first..];
+    let chunks = rest.chunks_exact(L);
+    let tail = chunks.remainder();
+    let mut total_bad = first as u64;
+    for c in chunks {
+        for i in 0..L {
+            let x = c[i];
+            let ok = finite(x);
+            lo[i] = if ok && x < lo[i] { x } else { lo[i] };
+            hi[i] = if ok && x > hi[i] { x } else { hi[i] };
+            bad[i] += (!ok) as u64;
+        }
+    }
+    for &x in tail {
+        if finite(x) {
+            lo[0] = if x < lo[0] { x } else { lo[0] };
+            hi[0] = if x > hi[0] { x } else { hi[0] };
+        } else {
+            total_bad += 1;
+        }
+    }
+    total_bad += bad.iter().sum::<u64>();
+    let lo = lo.iter().fold(f64::INFINITY, |a, &b| a.min(b.to_f64()));
+    let hi = hi.iter().fold(f64::NEG_INFINITY, |a, &b| a.max(b.to_f64()));
+    (Some(ValueRange { min: lo, max: hi }), total_bad)
 }
 
 fn block_range<T: Voxel>(v: &[T], dims: UVec3, lo: UVec3, hi: UVec3) -> Option<(f32, f32)> {
@@ -575,6 +621,30 @@ mod tests {
         assert_eq!(c.sample(Vec3::new(0.75, 0.5, 0.5)), 1.0);
         assert!(!c.sample(Vec3::new(2.0, 0.5, 0.5)).is_finite());
         assert!(!c.sample(Vec3::new(4.2, 0.5, 0.5)).is_finite());
+    }
+
+    #[test]
+    fn range_scan_matches_a_plain_fold() {
+        let mut rng = crate::Rng::new(11, 2);
+        for n in [1usize, 7, 8, 9, 100, 1001] {
+            let v: Vec<f32> = (0..n)
+                .map(|_| match rng.next_u32() % 10 {
+                    0 => f32::NAN,
+                    1 => f32::NEG_INFINITY,
+                    _ => rng.next_f32() * 20.0 - 10.0,
+                })
+                .collect();
+            let finite: Vec<f64> = v
+                .iter()
+                .filter(|x| x.is_finite())
+                .map(|&x| x as f64)
+                .collect();
+            let expect = (!finite.is_empty()).then(|| ValueRange {
+                min: finite.iter().fold(f64::INFINITY, |a, &b| a.min(b)),
+                max: finite.iter().fold(f64::NEG_INFINITY, |a, &b| a.max(b)),
+            });
+            assert_eq!(scan(&v), (expect, (n - finite.len()) as u64), "n = {n}");
+        }
     }
 
     #[test]
