@@ -69,9 +69,74 @@ impl Rng {
     /// `−ln(1 − ξ)`, always finite and positive.
     #[inline]
     pub fn exponential(&mut self) -> f32 {
-        // 1 − ξ ∈ (0, 1]: ln is finite; add half an ulp so the result is never 0.
-        -(1.0 - self.next_f32() + 0.5 / 16_777_216.0).ln()
+        // Ziggurat (Marsaglia & Tsang 2000): one 32-bit draw and a table comparison
+        // in 98.9 % of calls; exact (rejection), not an approximation of ln.
+        let z = ziggurat();
+        loop {
+            let u = self.next_u32();
+            let i = (u & 0xff) as usize;
+            let j = u >> 8;
+            if j < z.k[i] {
+                return (j as f32 + 0.5) * z.w[i];
+            }
+            if let Some(x) = self.exponential_slow(z, i, j) {
+                return x;
+            }
+        }
     }
+
+    /// The ziggurat's base strip tail and wedges.
+    #[cold]
+    fn exponential_slow(&mut self, z: &Ziggurat, i: usize, j: u32) -> Option<f32> {
+        if i == 0 {
+            // The tail beyond r, by memorylessness r + Exp(1).
+            return Some(ZIG_R - (1.0 - self.next_f32() + 0.5 / 16_777_216.0).ln());
+        }
+        let x = (j as f32 + 0.5) * z.w[i];
+        let y = z.f[i] + self.next_f32() * (z.f[i - 1] - z.f[i]);
+        (y < (-x).exp()).then_some(x)
+    }
+}
+
+/// Start of the ziggurat's tail for 256 layers of the exponential density.
+const ZIG_R: f32 = 7.697_117_5;
+
+/// The tables of a 256-layer ziggurat for `e^{−x}`, on 24-bit draws.
+struct Ziggurat {
+    k: [u32; 256],
+    w: [f32; 256],
+    f: [f32; 256],
+}
+
+fn ziggurat() -> &'static Ziggurat {
+    static Z: std::sync::OnceLock<Ziggurat> = std::sync::OnceLock::new();
+    Z.get_or_init(|| {
+        // Marsaglia & Tsang's set-up, in f64, for values j ∈ [0, 2^24).
+        let m = 16_777_216.0f64;
+        let mut de = 7.697_117_470_131_487f64;
+        let ve = 3.949_659_822_581_572e-3f64;
+        let mut te = de;
+        let q = ve / (-de).exp();
+        let mut z = Ziggurat {
+            k: [0; 256],
+            w: [0.0; 256],
+            f: [0.0; 256],
+        };
+        z.k[0] = ((de / q) * m) as u32;
+        z.k[1] = 0;
+        z.w[0] = (q / m) as f32;
+        z.w[255] = (de / m) as f32;
+        z.f[0] = 1.0;
+        z.f[255] = (-de).exp() as f32;
+        for i in (1..255).rev() {
+            de = -(ve / de + (-de).exp()).ln();
+            z.k[i + 1] = ((de / te) * m) as u32;
+            te = de;
+            z.f[i] = (-de).exp() as f32;
+            z.w[i] = (de / m) as f32;
+        }
+        z
+    })
 }
 
 #[cfg(test)]
@@ -101,6 +166,21 @@ mod tests {
         let n = 200_000;
         let m: f64 = (0..n).map(|_| r.exponential() as f64).sum::<f64>() / n as f64;
         assert!((m - 1.0).abs() < 0.01, "{m}");
+    }
+
+    #[test]
+    fn exponential_cdf_matches() {
+        // Empirical CDF at points across the layers, the wedges and the tail.
+        let mut r = Rng::for_sample(4, 5, 6);
+        let n = 400_000;
+        let xs: Vec<f32> = (0..n).map(|_| r.exponential()).collect();
+        assert!(xs.iter().all(|&x| x > 0.0 && x.is_finite()));
+        for t in [0.01f64, 0.1, 0.5, 1.0, 2.0, 4.0, 7.0, 8.0, 10.0] {
+            let p = 1.0 - (-t).exp();
+            let k = xs.iter().filter(|&&x| (x as f64) <= t).count() as f64 / n as f64;
+            let se = (p * (1.0 - p) / n as f64).sqrt().max(1e-7);
+            assert!((k - p).abs() < 4.5 * se, "P(X <= {t}) = {k}, want {p}");
+        }
     }
 
     #[test]
