@@ -1,8 +1,9 @@
 //! Per-macrocell value ranges of every channel of a volume.
 
 use glam::UVec3;
-use mdwt_core::Volume;
 use mdwt_core::memory::{self, OutOfMemory};
+use mdwt_core::volume::Voxel;
+use mdwt_core::{Volume, VoxelData};
 use rayon::prelude::*;
 
 /// Why a macrocell grid cannot be built.
@@ -43,34 +44,51 @@ pub struct MacrocellGrid {
 
 impl MacrocellGrid {
     /// Builds the ranges of `volume` for macrocells of `size³` voxels (`size` 0 counts
-    /// as 1), in parallel over cells. Fails, before allocating, when the grid would
-    /// have more cells than a `u32` can index or more bytes than the machine has.
+    /// as 1), in parallel over slabs of cells, reading each voxel about once (see
+    /// [`slab_ranges`]). Fails, before allocating, when the grid would have more cells
+    /// than a `u32` can index or more bytes than the machine has.
     pub fn build(volume: &Volume, size: u32) -> Result<Self, GridError> {
         let size = size.max(1);
-        let cell_dims = Self::cells_for(volume.dims(), size)?;
+        let d = volume.dims();
+        let cell_dims = Self::cells_for(d, size)?;
         let channels = volume.num_channels();
-        let count = cell_dims.as_u64vec3().element_product();
+        let count = cell_dims.as_u64vec3().element_product() as usize;
+        let per_slab = (cell_dims.x * cell_dims.y) as usize;
         let what = || {
             format!(
                 "macrocell grid of {}x{}x{} cells x {channels} channels",
                 cell_dims.x, cell_dims.y, cell_dims.z
             )
         };
+        // The grid, and one channel's ranges again while the slabs are merged.
+        memory::check(
+            what,
+            memory::bytes_of(count as u64 * (channels as u64 + 1), 8),
+        )?;
         let empty = [f32::INFINITY, f32::NEG_INFINITY];
-        let mut ranges = memory::vec(what, count * channels as u64, empty)?;
-        ranges
-            .par_chunks_mut(channels)
-            .enumerate()
-            .for_each(|(cell, out)| {
-                let c = unlinear(cell as u32, cell_dims);
-                let lo = (c * size).saturating_sub(UVec3::ONE);
-                let hi = (c + 1) * size;
-                for (n, ch) in volume.channels().iter().enumerate() {
-                    if let Some((a, b)) = ch.block_range(lo, hi) {
-                        out[n] = [a, b];
-                    }
+        let mut ranges = memory::vec(what, (count * channels) as u64, empty)?;
+        // Enough tasks to balance the threads, few enough that the apron planes read
+        // twice (two per task) stay a small fraction.
+        let per_task = cell_dims
+            .z
+            .div_ceil(4 * rayon::current_num_threads() as u32)
+            .max(1);
+        let tasks = cell_dims.z.div_ceil(per_task);
+        for (n, ch) in volume.channels().iter().enumerate() {
+            let parts: Vec<Vec<[f32; 2]>> = (0..tasks)
+                .into_par_iter()
+                .map(|t| {
+                    let (a, b) = (t * per_task, ((t + 1) * per_task).min(cell_dims.z));
+                    with_data!(ch.data(), v => slab_ranges(v, d, size, cell_dims, a, b))
+                })
+                .collect();
+            for (t, part) in parts.iter().enumerate() {
+                let first = t * per_task as usize * per_slab;
+                for (i, r) in part.iter().enumerate() {
+                    ranges[(first + i) * channels + n] = *r;
                 }
-            });
+            }
+        }
         Ok(Self {
             cell_dims,
             size,
@@ -97,6 +115,39 @@ impl MacrocellGrid {
             });
         }
         Ok(c)
+    }
+
+    /// The ranges as the earlier cell-by-cell build computed them (one
+    /// [`Channel::block_range`](mdwt_core::Channel::block_range) per cell and
+    /// channel, reading the one-voxel apron again for every neighbour): kept to
+    /// test the one-pass build against.
+    #[cfg(test)]
+    fn build_per_cell(volume: &Volume, size: u32) -> Self {
+        let size = size.max(1);
+        let d = volume.dims();
+        let cell_dims = UVec3::new(d.x.div_ceil(size), d.y.div_ceil(size), d.z.div_ceil(size));
+        let channels = volume.num_channels();
+        let count = (cell_dims.x * cell_dims.y * cell_dims.z) as usize;
+        let mut ranges = vec![[f32::INFINITY, f32::NEG_INFINITY]; count * channels];
+        ranges
+            .par_chunks_mut(channels)
+            .enumerate()
+            .for_each(|(cell, out)| {
+                let c = unlinear(cell as u32, cell_dims);
+                let lo = (c * size).saturating_sub(UVec3::ONE);
+                let hi = (c + 1) * size;
+                for (n, ch) in volume.channels().iter().enumerate() {
+                    if let Some((a, b)) = ch.block_range(lo, hi) {
+                        out[n] = [a, b];
+                    }
+                }
+            });
+        Self {
+            cell_dims,
+            size,
+            channels,
+            ranges,
+        }
     }
 
     /// Cells per axis.
@@ -138,6 +189,271 @@ impl MacrocellGrid {
     }
 }
 
+/// Dispatches `$body` over the typed slice inside a [`VoxelData`].
+macro_rules! with_data {
+    ($data:expr, $v:ident => $body:expr) => {
+        match $data {
+            VoxelData::U8($v) => $body,
+            VoxelData::I8($v) => $body,
+            VoxelData::U16($v) => $body,
+            VoxelData::I16($v) => $body,
+            VoxelData::U32($v) => $body,
+            VoxelData::I32($v) => $body,
+            VoxelData::F32($v) => $body,
+            VoxelData::F64($v) => $body,
+        }
+    };
+}
+use with_data;
+
+/// A running finite min/max, written so that the compiler can keep it in registers
+/// and vectorise the loops over a row (no NaN-propagating `f32::min`).
+#[derive(Clone, Copy)]
+struct Range {
+    lo: f32,
+    hi: f32,
+}
+
+impl Range {
+    const EMPTY: Range = Range {
+        lo: f32::INFINITY,
+        hi: f32::NEG_INFINITY,
+    };
+
+    #[inline(always)]
+    fn add<T: Voxel>(&mut self, x: T) {
+        let x = x.to_f32();
+        // Non-finite voxels carry no medium, so they take no part in ranges; for
+        // integer types the test is constant-folded away.
+        let ok = !T::FLOAT || x.is_finite();
+        self.lo = if ok && x < self.lo { x } else { self.lo };
+        self.hi = if ok && x > self.hi { x } else { self.hi };
+    }
+
+    #[inline(always)]
+    fn merge(&mut self, o: Range) {
+        self.lo = if o.lo < self.lo { o.lo } else { self.lo };
+        self.hi = if o.hi > self.hi { o.hi } else { self.hi };
+    }
+}
+
+/// The ranges of the cells of slabs `cz ∈ [cz0, cz1)` (all `cx`, `cy`), one channel,
+/// cell-major. Every voxel plane of the slabs and their apron planes is swept once,
+/// row by row: a row's per-cell ranges (each cell's `size` voxels, then the apron
+/// voxel on either side) are merged into the one or two cell rows whose `y` apron
+/// holds the row, and each plane's cell ranges into the one or two slabs whose `z`
+/// apron holds the plane. Only the apron planes at the ends of `[cz0, cz1)` are read
+/// by a neighbouring call too.
+fn slab_ranges<T: Key>(
+    v: &[T],
+    dims: UVec3,
+    size: u32,
+    cells: UVec3,
+    cz0: u32,
+    cz1: u32,
+) -> Vec<[f32; 2]> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        #[target_feature(enable = "avx2")]
+        fn slab_ranges_avx2<T: Key>(
+            v: &[T],
+            dims: UVec3,
+            size: u32,
+            cells: UVec3,
+            cz0: u32,
+            cz1: u32,
+        ) -> Vec<[f32; 2]> {
+            slab_ranges_with(v, dims, size, cells, cz0, cz1)
+        }
+        // SAFETY: the CPU has AVX2 (checked just above).
+        return unsafe { slab_ranges_avx2(v, dims, size, cells, cz0, cz1) };
+    }
+    slab_ranges_with(v, dims, size, cells, cz0, cz1)
+}
+
+/// [`slab_ranges`] for whichever instruction set the caller was compiled for.
+#[inline(always)]
+fn slab_ranges_with<T: Key>(
+    v: &[T],
+    dims: UVec3,
+    size: u32,
+    cells: UVec3,
+    cz0: u32,
+    cz1: u32,
+) -> Vec<[f32; 2]> {
+    let (nx, ny) = (dims.x as usize, dims.y as usize);
+    let (cxn, cyn) = (cells.x as usize, cells.y as usize);
+    let per_slab = cxn * cyn;
+    let m = size as usize;
+    let (cz0, cz1) = (cz0 as usize, cz1 as usize);
+    let z0 = (cz0 * m).saturating_sub(1);
+    let z1 = (cz1 * m).min(dims.z as usize - 1);
+    let mut out = vec![Range::EMPTY; per_slab * (cz1 - cz0)];
+    let mut plane = vec![Range::EMPTY; per_slab];
+    let mut row_ranges = vec![Range::EMPTY; cxn];
+    for z in z0..=z1 {
+        plane.fill(Range::EMPTY);
+        for y in 0..ny {
+            let row = &v[(z * ny + y) * nx..][..nx];
+            // Each cell's own `size` voxels in one tight pass over the row...
+            match m {
+                2 => blocks::<T, 2>(row, &mut row_ranges),
+                4 => blocks::<T, 4>(row, &mut row_ranges),
+                8 => blocks::<T, 8>(row, &mut row_ranges),
+                16 => blocks::<T, 16>(row, &mut row_ranges),
+                _ => {
+                    for (r, b) in row_ranges.iter_mut().zip(row.chunks(m)) {
+                        *r = block(b);
+                    }
+                }
+            }
+            // ...then the apron voxel on either side of each cell.
+            for (cx, r) in row_ranges.iter_mut().enumerate() {
+                if cx > 0 {
+                    r.add(row[cx * m - 1]);
+                }
+                if (cx + 1) * m < nx {
+                    r.add(row[(cx + 1) * m]);
+                }
+            }
+            // Cell rows whose apron [cy·M − 1, (cy+1)·M] holds y.
+            let cy = y / m;
+            let mut merge = |cy: usize| {
+                for (o, r) in plane[cy * cxn..(cy + 1) * cxn].iter_mut().zip(&row_ranges) {
+                    o.merge(*r);
+                }
+            };
+            merge(cy);
+            if y % m == 0 && cy > 0 {
+                merge(cy - 1);
+            }
+            if y % m == m - 1 && cy + 1 < cyn {
+                merge(cy + 1);
+            }
+        }
+        // Slabs whose apron holds z, among those this call computes.
+        let cz = z / m;
+        let mut merge = |cz: usize| {
+            if (cz0..cz1).contains(&cz) {
+                let dst = &mut out[(cz - cz0) * per_slab..][..per_slab];
+                for (o, p) in dst.iter_mut().zip(&plane) {
+                    o.merge(*p);
+                }
+            }
+        };
+        merge(cz);
+        if z % m == 0 && cz > 0 {
+            merge(cz - 1);
+        }
+        if z % m == m - 1 {
+            merge(cz + 1);
+        }
+    }
+    out.into_iter().map(|r| [r.lo, r.hi]).collect()
+}
+
+/// Voxel values as keys that order like the values sampling sees (`to_f32`), with
+/// non-finite values mapped to the neutral element of the min (for `lo`) or the max
+/// (for `hi`): integer min/max over a block vectorise, NaN-aware float ones do not.
+trait Key: Voxel {
+    type K: Copy + Ord;
+    /// Neutral element of `min` (and the key of "no finite value" for `lo`).
+    const NONE_LO: Self::K;
+    /// Neutral element of `max`.
+    const NONE_HI: Self::K;
+    fn lo_key(self) -> Self::K;
+    fn hi_key(self) -> Self::K;
+    fn range(lo: Self::K, hi: Self::K) -> Range;
+}
+
+macro_rules! int_key {
+    ($($t:ty),*) => {$(
+        impl Key for $t {
+            type K = $t;
+            const NONE_LO: $t = <$t>::MAX;
+            const NONE_HI: $t = <$t>::MIN;
+            #[inline(always)]
+            fn lo_key(self) -> $t { self }
+            #[inline(always)]
+            fn hi_key(self) -> $t { self }
+            #[inline(always)]
+            fn range(lo: $t, hi: $t) -> Range {
+                // Only called on non-empty blocks: every integer is a value.
+                Range { lo: lo.to_f32(), hi: hi.to_f32() }
+            }
+        }
+    )*};
+}
+int_key!(u8, i8, u16, i16, u32, i32);
+
+/// The order-preserving integer key of a finite `f32` (negative values have their
+/// magnitude bits flipped); the map is its own inverse.
+#[inline(always)]
+fn f32_key(x: f32) -> i32 {
+    let b = x.to_bits() as i32;
+    b ^ ((b >> 31) & 0x7fff_ffff)
+}
+
+#[inline(always)]
+fn f32_from_key(k: i32) -> f32 {
+    f32::from_bits((k ^ ((k >> 31) & 0x7fff_ffff)) as u32)
+}
+
+macro_rules! float_key {
+    ($($t:ty),*) => {$(
+        impl Key for $t {
+            type K = i32;
+            // The keys of NaN bit patterns: no finite value has them.
+            const NONE_LO: i32 = i32::MAX;
+            const NONE_HI: i32 = i32::MIN;
+            #[inline(always)]
+            fn lo_key(self) -> i32 {
+                let x = self.to_f32();
+                if x.is_finite() { f32_key(x) } else { i32::MAX }
+            }
+            #[inline(always)]
+            fn hi_key(self) -> i32 {
+                let x = self.to_f32();
+                if x.is_finite() { f32_key(x) } else { i32::MIN }
+            }
+            #[inline(always)]
+            fn range(lo: i32, hi: i32) -> Range {
+                Range {
+                    lo: if lo == i32::MAX { f32::INFINITY } else { f32_from_key(lo) },
+                    hi: if hi == i32::MIN { f32::NEG_INFINITY } else { f32_from_key(hi) },
+                }
+            }
+        }
+    )*};
+}
+float_key!(f32, f64);
+
+#[inline(always)]
+fn block<T: Key>(block: &[T]) -> Range {
+    let (mut lo, mut hi) = (T::NONE_LO, T::NONE_HI);
+    for &x in block {
+        lo = lo.min(x.lo_key());
+        hi = hi.max(x.hi_key());
+    }
+    T::range(lo, hi)
+}
+
+/// The ranges of a row's whole blocks of `M` voxels (a compile-time size, so the
+/// loop over a block unrolls and vectorises), then of the partial last block.
+#[inline(always)]
+fn blocks<T: Key, const M: usize>(row: &[T], out: &mut [Range]) {
+    let chunks = row.chunks_exact(M);
+    let tail = chunks.remainder();
+    let whole = chunks.len();
+    for (r, b) in out.iter_mut().zip(chunks) {
+        *r = block(b);
+    }
+    if !tail.is_empty() {
+        out[whole] = block(tail);
+    }
+}
+
+#[cfg(test)]
 fn unlinear(i: u32, d: UVec3) -> UVec3 {
     UVec3::new(i % d.x, (i / d.x) % d.y, i / (d.x * d.y))
 }
@@ -148,19 +464,6 @@ mod tests {
     use glam::Vec3;
     use mdwt_core::{Channel, VoxelData};
     use std::sync::Arc;
-
-    #[test]
-    fn ranges_include_the_apron() {
-        // 8 voxels along x with value = index; macrocells of 4 voxels.
-        let d = UVec3::new(8, 1, 1);
-        let ch = Channel::new("x", d, VoxelData::U8((0..8).collect::<Vec<_>>().into())).unwrap();
-        let v = Volume::new(d, Vec3::ONE, vec![Arc::new(ch)]).unwrap();
-        let g = MacrocellGrid::build(&v, 4).unwrap();
-        assert_eq!(g.cell_dims(), UVec3::new(2, 1, 1));
-        assert_eq!(g.range(0, 0), [0.0, 4.0]);
-        assert_eq!(g.range(1, 0), [3.0, 7.0]);
-        assert_eq!(g.bytes(), 2 * 8);
-    }
 
     #[test]
     fn grids_too_large_to_index_are_errors_not_wrapped_counts() {
@@ -177,6 +480,56 @@ mod tests {
         );
         let e = MacrocellGrid::cells_for(big, 1).unwrap_err().to_string();
         assert!(e.contains("use a larger macrocell size"), "{e}");
+    }
+
+    #[test]
+    fn ranges_include_the_apron() {
+        // 8 voxels along x with value = index; macrocells of 4 voxels.
+        let d = UVec3::new(8, 1, 1);
+        let ch = Channel::new("x", d, VoxelData::U8((0..8).collect::<Vec<_>>().into())).unwrap();
+        let v = Volume::new(d, Vec3::ONE, vec![Arc::new(ch)]).unwrap();
+        let g = MacrocellGrid::build(&v, 4).unwrap();
+        assert_eq!(g.cell_dims(), UVec3::new(2, 1, 1));
+        assert_eq!(g.range(0, 0), [0.0, 4.0]);
+        assert_eq!(g.range(1, 0), [3.0, 7.0]);
+        assert_eq!(g.bytes(), 2 * 8);
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig { cases: 96, ..Default::default() })]
+        /// The one-pass build gives exactly the per-cell ranges, apron included, for
+        /// every type, size and partial last cell.
+        #[test]
+        fn one_pass_build_matches_the_per_cell_build(
+            seed in proptest::prelude::any::<u64>(), dx in 1u32..20, dy in 1u32..20,
+            dz in 1u32..20, m in 1u32..18, kind in 0u32..4,
+        ) {
+            let d = UVec3::new(dx, dy, dz);
+            let n = (dx * dy * dz) as usize;
+            let mut rng = mdwt_core::Rng::new(seed, 3);
+            let data = match kind {
+                0 => VoxelData::U8((0..n).map(|_| rng.next_u32() as u8).collect::<Vec<_>>().into()),
+                1 => VoxelData::I16((0..n).map(|_| rng.next_u32() as i16).collect::<Vec<_>>().into()),
+                2 => VoxelData::F64((0..n).map(|_| rng.next_f32() as f64 * 1e3 - 5e2).collect::<Vec<_>>().into()),
+                _ => VoxelData::F32((0..n).map(|_| match rng.next_u32() % 20 {
+                    0 => f32::NAN,
+                    1 => f32::INFINITY,
+                    2 => f32::NEG_INFINITY,
+                    _ => rng.next_f32() * 100.0 - 50.0,
+                }).collect::<Vec<_>>().into()),
+            };
+            let ch = Channel::new("r", d, data).unwrap();
+            let v = Volume::new(d, Vec3::ONE, vec![Arc::new(ch.clone()), Arc::new(ch)]).unwrap();
+            let a = MacrocellGrid::build(&v, m).unwrap();
+            let b = MacrocellGrid::build_per_cell(&v, m);
+            proptest::prop_assert_eq!(a.cell_dims(), b.cell_dims());
+            for c in 0..a.num_cells() {
+                for k in 0..2 {
+                    let (ra, rb) = (a.range(c, k), b.range(c, k));
+                    proptest::prop_assert!(ra == rb || (ra[0] > ra[1] && rb[0] > rb[1]), "cell {} {:?} {:?}", c, ra, rb);
+                }
+            }
+        }
     }
 
     #[test]
