@@ -1,6 +1,7 @@
 //! Extinction majorants per macrocell: per channel, summed, and max over channels.
 
 use crate::macrocell::MacrocellGrid;
+use glam::UVec3;
 use mdwt_core::BakedTf;
 use mdwt_core::memory::{self, OutOfMemory};
 use rayon::prelude::*;
@@ -15,6 +16,9 @@ pub struct MajorantGrid {
     per_channel: Vec<f32>,
     sum: Vec<f32>,
     max: Vec<f32>,
+    /// Inclusive cell-index box of the cells with a non-zero majorant, `None` when
+    /// every cell is empty.
+    occupied: Option<[UVec3; 2]>,
 }
 
 impl MajorantGrid {
@@ -43,7 +47,7 @@ impl MajorantGrid {
         // Summing in f32 can round below the exact sum; one ulp of headroom per term
         // keeps the sum a true bound of Σ σ_n.
         let pad = 1.0 + n as f32 * f32::EPSILON;
-        let sum = per_channel
+        let sum: Vec<f32> = per_channel
             .chunks(n)
             .map(|m| m.iter().sum::<f32>() * pad)
             .collect();
@@ -51,12 +55,21 @@ impl MajorantGrid {
             .chunks(n)
             .map(|m| m.iter().fold(0.0f32, |a, &b| a.max(b)))
             .collect();
+        let occupied = occupied_box(&sum, cells.cell_dims());
         Ok(Self {
             channels: n,
             per_channel,
             sum,
             max,
+            occupied,
         })
+    }
+
+    /// The inclusive cell-index box of every cell whose summed majorant is non-zero
+    /// (`None` when no cell holds medium). Every majorant, per channel, summed or
+    /// maxed, is zero outside it, so rays need not be tracked there.
+    pub fn occupied_cells(&self) -> Option<[UVec3; 2]> {
+        self.occupied
     }
 
     /// Number of channels.
@@ -110,6 +123,22 @@ impl MajorantGrid {
     pub fn bytes(&self) -> usize {
         (self.per_channel.len() + self.sum.len() + self.max.len()) * 4
     }
+}
+
+/// The smallest cell box holding every cell of `sum` above zero, scanned row by row.
+fn occupied_box(sum: &[f32], d: UVec3) -> Option<[UVec3; 2]> {
+    let mut lo = UVec3::MAX;
+    let mut hi = UVec3::ZERO;
+    for (r, row) in sum.chunks(d.x.max(1) as usize).enumerate() {
+        let first = row.iter().position(|&m| m > 0.0);
+        let Some(first) = first else { continue };
+        // `first` exists, so `rposition` does too.
+        let last = row.iter().rposition(|&m| m > 0.0).unwrap_or(first);
+        let (y, z) = (r as u32 % d.y, r as u32 / d.y);
+        lo = lo.min(UVec3::new(first as u32, y, z));
+        hi = hi.max(UVec3::new(last as u32, y, z));
+    }
+    (lo.x <= hi.x).then_some([lo, hi])
 }
 
 #[cfg(test)]
@@ -213,6 +242,42 @@ mod tests {
                     prop_assert!(largest <= maj.max(cell));
                 }
             }}}
+        }
+
+        /// The occupied box holds every cell with a majorant and is the smallest such box.
+        #[test]
+        fn occupied_cells_are_the_tight_box_of_non_zero_majorants(
+            seed in any::<u64>(), dx in 1u32..12, dy in 1u32..12, dz in 1u32..12,
+            m in 1u32..4, blobs in 0usize..3,
+        ) {
+            let mut rng = Rng::new(seed, 2);
+            let dims = UVec3::new(dx, dy, dz);
+            // Zero everywhere but a few random voxels, under a TF that is zero at 0.
+            let n = (dx * dy * dz) as usize;
+            let mut v = vec![0u8; n];
+            for _ in 0..blobs {
+                v[rng.next_u32() as usize % n] = 255;
+            }
+            let ch = Channel::new("r", dims, VoxelData::U8(v.into())).unwrap();
+            let volume = Volume::new(dims, Vec3::ONE, vec![Arc::new(ch)]).unwrap();
+            let tf = TransferFunction::new(vec![[0.0, 1.0, 1.0, 1.0]], vec![[0.0, 0.0], [1.0, 1.0]])
+                .with_domain(0.0, 255.0);
+            let tfs = [BakedTf::new(&tf, volume.channels()[0].range(), 1.0)];
+            let cells = MacrocellGrid::build(&volume, m).unwrap();
+            let maj = MajorantGrid::build(&cells, &tfs).unwrap();
+            let cd = cells.cell_dims();
+            let mut lo = UVec3::MAX;
+            let mut hi = UVec3::ZERO;
+            for cz in 0..cd.z { for cy in 0..cd.y { for cx in 0..cd.x {
+                let c = UVec3::new(cx, cy, cz);
+                if maj.sum(cells.linear(c)) > 0.0 {
+                    lo = lo.min(c);
+                    hi = hi.max(c);
+                }
+            }}}
+            let expected = (lo.x <= hi.x).then_some([lo, hi]);
+            prop_assert_eq!(maj.occupied_cells(), expected);
+            prop_assert_eq!(expected.is_none(), blobs == 0);
         }
     }
 

@@ -15,9 +15,11 @@
 //!   [`MediumRay::at`] for several channels at one point, and the blended extinction
 //!   of every channel ([`MediumRay::blended_sigma`]).
 //!
-//! How the segments are generated (today one DDA over the macrocell grid) is private to
-//! this module, so a hierarchical or empty-space-skipping traversal can replace it
-//! without a tracker changing.
+//! How the segments are generated is private to this module, so a hierarchical or
+//! empty-space-skipping traversal can replace it without a tracker changing. Today it
+//! is one DDA over the macrocell grid, clipped to the box of occupied macrocells (those
+//! with a non-zero majorant under the current TFs): outside it every majorant is zero,
+//! so a tracker would only pass through, and the DDA need not step those cells.
 //!
 //! **Units.** Everything a [`MediumRay`] answers is per *world* unit along the ray, so
 //! trackers can compare and combine instances freely. Transfer functions give
@@ -59,6 +61,9 @@ pub struct VolumeMedium {
     shading: Vec<Shading>,
     cells: Arc<MacrocellGrid>,
     majorants: MajorantGrid,
+    /// Where segments are generated: the grid-space box of the macrocells with a
+    /// non-zero majorant.
+    occupied_box: Occupied,
 }
 
 impl VolumeMedium {
@@ -115,6 +120,7 @@ impl VolumeMedium {
             .min(m.y_axis.length())
             .min(m.z_axis.length());
         Ok(Self {
+            occupied_box: occupied_box(&majorants, &cells, grid_box),
             grid_box,
             world_bounds,
             min_world_spacing,
@@ -139,6 +145,7 @@ impl VolumeMedium {
         let baked = bake(&self.volume, tfs, self.unit_distance);
         let majorants = MajorantGrid::build(&self.cells, &baked)?;
         check_density(&majorants, &self.volume)?;
+        self.occupied_box = occupied_box(&majorants, &self.cells, self.grid_box);
         self.tfs = baked;
         self.majorants = majorants;
         self.shading = tfs.iter().map(|t| t.shading.unwrap_or_default()).collect();
@@ -231,11 +238,19 @@ impl VolumeMedium {
             .grid_box
             .intersect(&grid, tmin, tmax)
             .filter(|(a, b)| a < b)?;
+        // An empty interval (t0 ≥ t1) when the ray misses the occupied cells.
+        let (c0, c1) = match &self.occupied_box {
+            Occupied::All => (t0, t1),
+            Occupied::Part(b) => b.intersect(&grid, t0, t1).unwrap_or((t1, t1)),
+            Occupied::Nothing => (t1, t1),
+        };
         Some(MediumRay {
             medium: self,
             grid,
             t0,
             t1,
+            c0,
+            c1,
             scale: self.density_scale(ray.dir),
         })
     }
@@ -414,6 +429,33 @@ fn is_orthonormal(m: Mat3A) -> bool {
         .all(|c| c.abs().max_element() <= 1e-6)
 }
 
+/// Which part of a volume's box holds medium.
+#[derive(Clone, Copy, Debug)]
+enum Occupied {
+    /// Every face of the box touches an occupied macrocell: nothing to clip.
+    All,
+    /// The grid-space box of the occupied macrocells, smaller than the volume's.
+    Part(Aabb),
+    /// No macrocell holds medium.
+    Nothing,
+}
+
+fn occupied_box(majorants: &MajorantGrid, cells: &MacrocellGrid, grid_box: Aabb) -> Occupied {
+    let Some([lo, hi]) = majorants.occupied_cells() else {
+        return Occupied::Nothing;
+    };
+    let m = cells.size();
+    let b = Aabb::new(
+        (lo * m).as_vec3(),
+        ((hi + 1) * m).as_vec3().min(grid_box.max),
+    );
+    if b.min == grid_box.min && b.max == grid_box.max {
+        Occupied::All
+    } else {
+        Occupied::Part(b)
+    }
+}
+
 fn bake(volume: &Volume, tfs: &[TransferFunction], unit_distance: f32) -> Vec<BakedTf> {
     volume
         .channels()
@@ -433,6 +475,10 @@ pub(crate) struct MediumRay<'a> {
     pub t0: f32,
     /// Where it leaves (or the caller's end).
     pub t1: f32,
+    /// The part of `[t0, t1]` inside the occupied macrocells (empty when `c0 ≥ c1`):
+    /// segments are generated only there.
+    c0: f32,
+    c1: f32,
     /// World extinction per unit of TF extinction along this ray.
     scale: f32,
 }
@@ -445,7 +491,8 @@ impl<'a> MediumRay<'a> {
     }
 
     /// The majorant segments of `kind` over `[t0, t_end)` (`t_end` clipped to `t1`),
-    /// in ray order, tiling the interval without gaps.
+    /// in ray order, without gaps, except that the stretches before and after the
+    /// occupied macrocells, where every majorant is zero, are left out.
     #[inline]
     pub fn segments<K: MajorantKind>(&self, kind: K, t_end: f32) -> Segments<K> {
         let cells = &self.medium.cells;
@@ -453,8 +500,8 @@ impl<'a> MediumRay<'a> {
             dda: Dda::new(
                 self.grid.origin,
                 self.grid.dir,
-                self.t0,
-                t_end.min(self.t1),
+                self.c0,
+                t_end.min(self.c1),
                 cells.cell_dims(),
                 cells.size() as f32,
             ),
