@@ -5,6 +5,9 @@
 //!   (in parallel) with the one-voxel apron trilinear stencils need.
 //! - [`MajorantGrid`]: per-channel, summed and max extinction majorants per macrocell,
 //!   recomputed from the cached ranges whenever a transfer function changes.
+//! - [`FineMajorants`]: majorants of small cells looked up at a point, the second
+//!   level that lets trackers step the coarse grid and still reject most null
+//!   collisions without evaluating a density.
 //! - [`Dda`]: the traversal of a ray through the macrocell grid, yielding
 //!   [`Segment`]s `(cell, t0, t1)` in ray order. The integrator's medium turns these
 //!   into majorant segments `(t0, t1, majorants)` for its trackers, which never see a
@@ -18,10 +21,12 @@
 
 pub mod bvh;
 pub mod dda;
+pub mod fine;
 pub mod macrocell;
 pub mod majorant;
 
 pub use bvh::{INSTANCE_LINEAR_SCAN_MAX, InstanceBvh, SurfaceHit, TriangleBvh};
 pub use dda::{Dda, Segment};
+pub use fine::FineMajorants;
 pub use macrocell::{GridError, MacrocellGrid};
 pub use majorant::MajorantGrid;

@@ -11,15 +11,24 @@
 //!   majorant)` in ray order, for the kind of majorant a method needs
 //!   ([`MediumRay::segments`] with [`MediumRay::per_channel`], [`MediumRay::one_channel`],
 //!   [`MediumRay::summed`], [`MediumRay::maxed`] or [`MediumRay::blend_of`]);
-//! - *what the medium is at `t`*: [`MediumRay::sigma`], [`MediumRay::color`],
+//! - *what the medium is at `t`*: [`MediumRay::sigma_exceeds`] (a collision test),
+//!   [`MediumRay::color`],
 //!   [`MediumRay::at`] for several channels at one point, and the blended extinction
-//!   of every channel ([`MediumRay::blended_sigma`]).
+//!   of every channel ([`MediumRay::blended_sigma_exceeds`],
+//!   [`MediumRay::blended_sigma_unless_empty`]).
 //!
 //! How the segments are generated is private to this module, so a hierarchical or
 //! empty-space-skipping traversal can replace it without a tracker changing. Today it
 //! is one DDA over the macrocell grid, clipped to the box of occupied macrocells (those
 //! with a non-zero majorant under the current TFs): outside it every majorant is zero,
 //! so a tracker would only pass through, and the DDA need not step those cells.
+//!
+//! **Fine majorants.** Where memory allows ([`FINE_BUDGET`]) a medium also holds
+//! majorants of 2-voxel cells ([`FineMajorants`]). The collision tests
+//! ([`MediumRay::sigma_exceeds`], [`MediumRay::blended_sigma_exceeds`]) compare the
+//! tracker's threshold `ξ·M` with the fine majorant first and evaluate the density only
+//! where it cannot prove the collision null: the same random numbers, the same
+//! decisions, far fewer fetches (the coarse grid stays what the DDA steps).
 //!
 //! **Units.** Everything a [`MediumRay`] answers is per *world* unit along the ray, so
 //! trackers can compare and combine instances freely. Transfer functions give
@@ -33,13 +42,25 @@ use crate::error::MediumError;
 use crate::settings::Blend;
 use crate::tracking::Counters;
 use glam::{Affine3A, Mat3A, Vec3};
-use mdwt_accel::{Dda, MacrocellGrid, MajorantGrid};
+use mdwt_accel::{Dda, FineMajorants, MacrocellGrid, MajorantGrid};
 use mdwt_core::{Aabb, BakedTf, Ray, Shading, TransferFunction, Volume};
 use std::sync::Arc;
 
 /// The most channels one instance may have: trackers keep one clock per channel on
 /// the stack, so the hot loop never allocates.
 pub const MAX_CHANNELS: usize = 64;
+
+/// Edge in voxels of the fine majorant cells, the size at which the paper's
+/// supplement finds method #3 fastest and at which our pre-test rejects the most.
+pub const FINE_CELL: u32 = 2;
+
+/// The most bytes a medium spends on fine majorants: a fine level is built only when
+/// its ranges and majorants fit (3.4 M 2-voxel cells of one channel, about 300³
+/// voxels; 1.2 M of four channels, about 210³). Larger volumes track on the coarse
+/// grid alone, which keeps their memory close to the data: 2-voxel ranges and
+/// majorants of four float32 channels would be 44 % of the voxels, and 4-voxel ones
+/// were measured slower than none on the 4 × 512³ volume (BENCHMARKS.md).
+pub const FINE_BUDGET: u64 = 64 << 20;
 
 /// One volume instance ready to be tracked. Rays are traced in the volume's *grid
 /// space* (voxel units, box `[0, X] × [0, Y] × [0, Z]`): the world ray is mapped by the
@@ -64,6 +85,9 @@ pub struct VolumeMedium {
     /// Where segments are generated: the grid-space box of the macrocells with a
     /// non-zero majorant.
     occupied_box: Occupied,
+    /// Majorants of [`FINE_CELL`]-voxel cells for the collision pre-test, when they
+    /// fit in [`FINE_BUDGET`] and are finer than the macrocells.
+    fine: Option<FineMajorants>,
 }
 
 impl VolumeMedium {
@@ -113,6 +137,14 @@ impl VolumeMedium {
         let baked = bake(&volume, tfs, unit_distance);
         let majorants = MajorantGrid::build(&cells, &baked)?;
         check_density(&majorants, &volume)?;
+        let fine = if cells.size() > FINE_CELL
+            && FineMajorants::bytes_for(volume.dims(), volume.num_channels(), FINE_CELL)
+                <= FINE_BUDGET
+        {
+            Some(FineMajorants::build(&volume, FINE_CELL, &baked)?)
+        } else {
+            None
+        };
         let m = grid_to_world.matrix3;
         let min_world_spacing = m
             .x_axis
@@ -134,6 +166,7 @@ impl VolumeMedium {
             tfs: baked,
             cells,
             majorants,
+            fine,
         })
     }
 
@@ -145,6 +178,12 @@ impl VolumeMedium {
         let baked = bake(&self.volume, tfs, self.unit_distance);
         let majorants = MajorantGrid::build(&self.cells, &baked)?;
         check_density(&majorants, &self.volume)?;
+        if let Some(f) = &mut self.fine {
+            // Before anything changes: a failure leaves the medium as it was.
+            let mut g = f.clone();
+            g.set_transfer_functions(&baked)?;
+            *f = g;
+        }
         self.occupied_box = occupied_box(&majorants, &self.cells, self.grid_box);
         self.tfs = baked;
         self.majorants = majorants;
@@ -212,9 +251,19 @@ impl VolumeMedium {
         self.min_world_spacing
     }
 
-    /// Bytes of acceleration data: macrocell ranges and majorants.
+    /// Bytes of acceleration data: macrocell ranges, majorants and fine majorants.
     pub fn accel_bytes(&self) -> usize {
-        self.cells.bytes() + self.majorants.bytes()
+        self.cells.bytes() + self.majorants.bytes() + self.fine_bytes()
+    }
+
+    /// Bytes of the fine majorants (0 when there are none).
+    pub fn fine_bytes(&self) -> usize {
+        self.fine.as_ref().map_or(0, FineMajorants::bytes)
+    }
+
+    /// The edge in voxels of the fine majorant cells, if the medium has them.
+    pub fn fine_cell(&self) -> Option<u32> {
+        self.fine.as_ref().map(FineMajorants::size)
     }
 
     /// `|A⁻¹ω|` for unit `ω` along `dir`: local length per world length.
@@ -429,6 +478,16 @@ fn is_orthonormal(m: Mat3A) -> bool {
         .all(|c| c.abs().max_element() <= 1e-6)
 }
 
+/// The fine bound of the blended extinction of `blend` at grid point `q`.
+#[inline(always)]
+fn fine_blend(f: &FineMajorants, blend: Blend, q: Vec3) -> f32 {
+    let cell = f.cell_at(q);
+    match blend {
+        Blend::Density => f.majorants().sum(cell),
+        Blend::Max | Blend::Mix => f.majorants().max(cell),
+    }
+}
+
 /// Which part of a volume's box holds medium.
 #[derive(Clone, Copy, Debug)]
 enum Occupied {
@@ -539,10 +598,62 @@ impl<'a> MediumRay<'a> {
         BlendOf(&self.medium.majorants, blend, self.scale)
     }
 
-    /// Extinction of channel `n` at `t`.
+    /// Whether channel `n`'s extinction at `t` exceeds `threshold` (the test `ξ·m < σ`
+    /// of a tentative collision), evaluating the density only where the fine majorant
+    /// cannot already prove it does not; counts the evaluations it makes.
     #[inline(always)]
-    pub fn sigma(&self, n: usize, t: f32) -> f32 {
-        self.medium.sigma_at(n, self.grid.at(t)) * self.scale
+    pub fn sigma_exceeds(&self, n: usize, t: f32, threshold: f32, counters: &mut Counters) -> bool {
+        let q = self.grid.at(t);
+        if let Some(f) = &self.medium.fine {
+            // σ ≤ m_fine, and scaling by the same positive factor keeps the order.
+            if threshold >= f.majorants().channel(f.cell_at(q), n) * self.scale {
+                return false;
+            }
+        }
+        counters.density_samples += 1;
+        self.medium.sigma_at(n, q) * self.scale > threshold
+    }
+
+    /// Whether the blended extinction of every channel at `t` exceeds `threshold`, as
+    /// [`MediumRay::sigma_exceeds`] (counted as `N` density samples when evaluated).
+    #[inline(always)]
+    pub fn blended_sigma_exceeds(
+        &self,
+        blend: Blend,
+        t: f32,
+        threshold: f32,
+        counters: &mut Counters,
+    ) -> bool {
+        if self.fine_rules_out(blend, t, threshold) {
+            return false;
+        }
+        self.medium
+            .blended_sigma_at(blend, self.grid.at(t), counters)
+            * self.scale
+            > threshold
+    }
+
+    /// Whether the fine majorant alone proves the blended extinction of `blend` at `t`
+    /// to be at most `threshold` (false when the medium has no fine majorants).
+    #[inline(always)]
+    pub fn fine_rules_out(&self, blend: Blend, t: f32, threshold: f32) -> bool {
+        match &self.medium.fine {
+            Some(f) => threshold >= fine_blend(f, blend, self.grid.at(t)) * self.scale,
+            None => false,
+        }
+    }
+
+    /// Blended extinction of every channel at `t`, exactly 0 without a fetch where the
+    /// fine majorant is 0 (counted as `N` density samples when evaluated).
+    #[inline(always)]
+    pub fn blended_sigma_unless_empty(&self, blend: Blend, t: f32, counters: &mut Counters) -> f32 {
+        let q = self.grid.at(t);
+        if let Some(f) = &self.medium.fine
+            && fine_blend(f, blend, q) <= 0.0
+        {
+            return 0.0;
+        }
+        self.medium.blended_sigma_at(blend, q, counters) * self.scale
     }
 
     /// Colour of channel `n` at `t`.
@@ -559,12 +670,6 @@ impl<'a> MediumRay<'a> {
             q: self.grid.at(t),
             scale: self.scale,
         }
-    }
-
-    /// Blended extinction of every channel at `t` (counted as `N` density samples).
-    #[inline(always)]
-    pub fn blended_sigma(&self, blend: Blend, t: f32, counters: &mut Counters) -> f32 {
-        self.at(t).blended_sigma(blend, counters)
     }
 
     /// The medium at `t` unless the blended majorant of `blend` is zero there (empty

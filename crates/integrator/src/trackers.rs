@@ -8,7 +8,8 @@
 //! which medium they track. None of them knows how the medium generates its segments.
 
 use crate::medium::{MAX_CHANNELS, MediumRay};
-use crate::tracking::{Counters, Event, is_real, sample_t_maj, track_segment};
+use crate::settings::Blend;
+use crate::tracking::{Counters, Event, sample_t_maj, track_segment};
 use glam::Vec3;
 use mdwt_core::Rng;
 
@@ -75,7 +76,9 @@ fn channel_hit(ray: &MediumRay<'_>, n: usize, t: f32) -> Hit {
     }
 }
 
-/// Tentative collision with channel `n` at `t` under its majorant `m`.
+/// Tentative collision with channel `n` at `t` under its majorant `m`: real with
+/// probability `σ/m`, the density evaluated only where the medium's fine majorant
+/// cannot settle it.
 #[inline(always)]
 fn test_channel(
     ray: &MediumRay<'_>,
@@ -85,8 +88,14 @@ fn test_channel(
     rng: &mut Rng,
     c: &mut Counters,
 ) -> Event {
-    c.density_samples += 1;
-    is_real(ray.sigma(n, t), m, rng, c)
+    // The null-collision test, the threshold `ξ·m` drawn first (see `is_real`).
+    let threshold = rng.next_f32() * m;
+    if ray.sigma_exceeds(n, t, threshold, c) {
+        Event::Stop
+    } else {
+        c.null_collisions += 1;
+        Event::Null
+    }
 }
 
 /// Method #1: independent Woodcock tracking per channel, each over its own majorants,
@@ -215,18 +224,28 @@ fn blend(ray: &MediumRay<'_>, rng: &mut Rng, counters: &mut Counters, mix: bool)
     let n = ray.num_channels();
     let mut sigma = [0.0f32; MAX_CHANNELS];
     let mut densest = 0;
+    let which = if mix { Blend::Mix } else { Blend::Max };
     let found = sample_t_maj(ray.segments(ray.maxed(), ray.t1), rng, |t, m, rng| {
-        let point = ray.at(t);
-        let mut max = 0.0f32;
-        for (k, s) in sigma[..n].iter_mut().enumerate() {
-            *s = point.sigma(k);
-            if *s > max {
-                max = *s;
-                densest = k;
+        // The null-collision test, the threshold `ξ·m` drawn first (see `is_real`):
+        // the fine majorant settles most null collisions without a fetch.
+        let threshold = rng.next_f32() * m;
+        if !ray.fine_rules_out(which, t, threshold) {
+            let point = ray.at(t);
+            let mut max = 0.0f32;
+            for (k, s) in sigma[..n].iter_mut().enumerate() {
+                *s = point.sigma(k);
+                if *s > max {
+                    max = *s;
+                    densest = k;
+                }
+            }
+            counters.density_samples += n as u64;
+            if threshold < max {
+                return Event::Stop;
             }
         }
-        counters.density_samples += n as u64;
-        is_real(max, m, rng, counters)
+        counters.null_collisions += 1;
+        Event::Null
     })?;
     let point = ray.at(found);
     let color = if mix {

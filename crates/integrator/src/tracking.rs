@@ -130,7 +130,11 @@ fn next_up(t: f32) -> f32 {
 }
 
 /// The null-collision test: a tentative collision under majorant `m` with extinction
-/// `sigma` is real with probability `sigma / m`.
+/// `sigma` is real with probability `sigma / m`, that is when `sigma` exceeds the
+/// threshold `ξ·m`. The trackers write it out with the threshold drawn first, so that
+/// the medium can settle most null collisions from a fine majorant without evaluating
+/// `sigma` (the same random number, the same decision); the tests use this form.
+#[cfg(test)]
 #[inline(always)]
 pub(crate) fn is_real(sigma: f32, m: f32, rng: &mut Rng, counters: &mut Counters) -> Event {
     if rng.next_f32() * m < sigma {

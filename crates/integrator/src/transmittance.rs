@@ -3,7 +3,7 @@
 
 use crate::medium::MediumRay;
 use crate::settings::{Blend, ShadowEstimator};
-use crate::tracking::{Counters, Event, is_real, sample_t_maj};
+use crate::tracking::{Counters, Event, sample_t_maj};
 use mdwt_core::Rng;
 
 /// Below this running transmittance, ratio tracking plays Russian roulette.
@@ -32,8 +32,14 @@ fn delta(ray: &MediumRay<'_>, blend: Blend, rng: &mut Rng, counters: &mut Counte
         ray.segments(ray.blend_of(blend), ray.t1),
         rng,
         |t, m, rng| {
-            let s = ray.blended_sigma(blend, t, counters);
-            is_real(s, m, rng, counters)
+            // The null-collision test, the threshold `ξ·m` drawn first (see `is_real`).
+            let threshold = rng.next_f32() * m;
+            if ray.blended_sigma_exceeds(blend, t, threshold, counters) {
+                Event::Stop
+            } else {
+                counters.null_collisions += 1;
+                Event::Null
+            }
         },
     );
     if hit.is_some() { 0.0 } else { 1.0 }
@@ -53,7 +59,8 @@ fn ratio(
         ray.segments(ray.blend_of(blend), ray.t1),
         rng,
         |t, m, rng| {
-            let s = ray.blended_sigma(blend, t, counters);
+            // Where the fine majorant is 0 the weight is exactly 1, without a fetch.
+            let s = ray.blended_sigma_unless_empty(blend, t, counters);
             tr *= (1.0 - s / m).max(0.0);
             if tr < ROULETTE_BELOW {
                 // Survive with probability tr / ROULETTE_BELOW, carrying ROULETTE_BELOW:

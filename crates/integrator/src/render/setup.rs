@@ -84,7 +84,7 @@ pub(super) fn prepare(scene: &Scene, settings: &RenderSettings) -> Result<Prepar
             )
         });
         let medium = medium.map_err(medium_error)?;
-        accel_bytes += medium.majorants().bytes();
+        accel_bytes += medium.majorants().bytes() + medium.fine_bytes();
         media.push(medium);
     }
     // The camera and lights are checked once the media are: a volume placed beyond
