@@ -763,6 +763,14 @@ impl ChannelMajorants<'_> {
     pub fn get(&self, n: usize) -> f32 {
         self.values[n] * self.scale
     }
+
+    /// All `N` majorants at once, for trackers compiled for `N` channels (one bounds
+    /// check instead of one per channel); `None` when the medium has another count.
+    #[inline(always)]
+    pub fn array<const N: usize>(&self) -> Option<[f32; N]> {
+        let v: &[f32; N] = self.values.try_into().ok()?;
+        Some(v.map(|m| m * self.scale))
+    }
 }
 
 impl<'a> MajorantKind for PerChannel<'a> {

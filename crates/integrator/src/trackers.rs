@@ -56,7 +56,15 @@ impl Tracker {
     ) -> Option<Hit> {
         let hit = match self {
             Tracker::Ndda => ndda(ray, rng, counters),
-            Tracker::OneDda => one_dda(ray, rng, counters),
+            // Compile-time channel counts for the common cases: the clocks stay in
+            // registers and a segment's majorants are read with one bounds check.
+            Tracker::OneDda => match ray.num_channels() {
+                1 => one_dda_n::<1>(ray, rng, counters),
+                2 => one_dda_n::<2>(ray, rng, counters),
+                3 => one_dda_n::<3>(ray, rng, counters),
+                4 => one_dda_n::<4>(ray, rng, counters),
+                _ => one_dda(ray, rng, counters),
+            },
             Tracker::OneDdaClocks => one_dda_clocks(ray, rng, counters),
             Tracker::Cumulative => cumulative(ray, rng, counters),
             Tracker::BlendMax => blend(ray, rng, counters, false),
@@ -131,6 +139,42 @@ fn one_dda(ray: &MediumRay<'_>, rng: &mut Rng, counters: &mut Counters) -> Optio
         let mut hit = None;
         for (k, tau) in tau[..n].iter_mut().enumerate() {
             let m = maj.get(k);
+            let found = track_segment(tau, seg.t0, t_near, m, rng, |t, rng| {
+                test_channel(ray, k, t, m, rng, counters)
+            });
+            if let Some(t) = found {
+                t_near = t;
+                hit = Some(k);
+            }
+        }
+        if let Some(k) = hit {
+            return Some(channel_hit(ray, k, t_near));
+        }
+    }
+    None
+}
+
+/// [`one_dda`] for a medium of `N` channels known at compile time: the same random
+/// numbers, decisions and result; a segment with every majorant zero costs one pass
+/// over `N` registers.
+fn one_dda_n<const N: usize>(
+    ray: &MediumRay<'_>,
+    rng: &mut Rng,
+    counters: &mut Counters,
+) -> Option<Hit> {
+    let mut tau = [0.0f32; N];
+    for t in &mut tau {
+        *t = rng.exponential();
+    }
+    for seg in ray.segments(ray.per_channel(), ray.t1) {
+        let maj = seg.majorant.array::<N>()?;
+        if maj.iter().all(|&m| m <= 0.0) {
+            continue;
+        }
+        let mut t_near = seg.t1;
+        let mut hit = None;
+        for (k, tau) in tau.iter_mut().enumerate() {
+            let m = maj[k];
             let found = track_segment(tau, seg.t0, t_near, m, rng, |t, rng| {
                 test_channel(ray, k, t, m, rng, counters)
             });
@@ -265,4 +309,67 @@ fn blend(ray: &MediumRay<'_>, rng: &mut Rng, counters: &mut Counters, mix: bool)
         channel: densest,
         color,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::medium::VolumeMedium;
+    use glam::{Affine3A, UVec3};
+    use mdwt_core::{Channel, Ray, TransferFunction, Volume, VoxelData};
+    use std::sync::Arc;
+
+    /// The compile-time channel counts give exactly the general 1-DDA's walk: the same
+    /// hits, the same random numbers left, the same counts.
+    #[test]
+    fn one_dda_for_n_channels_is_the_general_one_dda() {
+        for channels in 1..=4usize {
+            let d = UVec3::new(21, 17, 13);
+            let n = (d.x * d.y * d.z) as usize;
+            let mut rng = Rng::new(channels as u64, 1);
+            let chans = (0..channels)
+                .map(|_| {
+                    let v: Vec<u8> = (0..n)
+                        .map(|_| {
+                            let x = rng.next_u32();
+                            if x % 3 == 0 { 0 } else { x as u8 }
+                        })
+                        .collect();
+                    Arc::new(Channel::new("c", d, VoxelData::U8(v.into())).unwrap())
+                })
+                .collect();
+            let volume = Arc::new(Volume::new(d, glam::Vec3::ONE, chans).unwrap());
+            let tf =
+                TransferFunction::new(vec![[0.0, 1.0, 0.5, 0.2]], vec![[0.0, 0.0], [1.0, 0.3]])
+                    .with_domain(0.0, 255.0);
+            let tfs = vec![tf; channels];
+            let medium = VolumeMedium::new(volume, Affine3A::IDENTITY, &tfs, 1.0, 4).unwrap();
+            for i in 0..400u64 {
+                let mut r = Rng::new(99, i);
+                let o =
+                    glam::Vec3::new(r.next_f32() * 40.0 - 10.0, r.next_f32() * 30.0 - 6.0, -5.0);
+                let target = glam::Vec3::new(
+                    r.next_f32() * 21.0,
+                    r.next_f32() * 17.0,
+                    r.next_f32() * 13.0,
+                );
+                let ray = Ray::new(o, (target - o).normalize());
+                let Some(mr) = medium.ray(&ray, 0.0, f32::INFINITY) else {
+                    continue;
+                };
+                let (mut ra, mut rb) = (Rng::new(7, i), Rng::new(7, i));
+                let (mut ca, mut cb) = (Counters::default(), Counters::default());
+                let a = one_dda(&mr, &mut ra, &mut ca);
+                let b = match channels {
+                    1 => one_dda_n::<1>(&mr, &mut rb, &mut cb),
+                    2 => one_dda_n::<2>(&mr, &mut rb, &mut cb),
+                    3 => one_dda_n::<3>(&mr, &mut rb, &mut cb),
+                    _ => one_dda_n::<4>(&mr, &mut rb, &mut cb),
+                };
+                assert_eq!(a, b, "{channels} channels, ray {i}");
+                assert_eq!(ca, cb);
+                assert_eq!(ra.next_u32(), rb.next_u32());
+            }
+        }
+    }
 }
