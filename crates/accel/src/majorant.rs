@@ -35,13 +35,18 @@ impl MajorantGrid {
             memory::bytes_of(count, 4 * (n as u64 + 2)),
         )?;
         let mut per_channel = memory::vec(String::new, count * n as u64, 0.0f32)?;
+        // Blocks of cells per task: one task per cell costs more than its majorants.
+        const BLOCK: usize = 4096;
         per_channel
-            .par_chunks_mut(n)
+            .par_chunks_mut(n * BLOCK)
             .enumerate()
-            .for_each(|(cell, out)| {
-                for (k, tf) in tfs.iter().enumerate().take(n) {
-                    let [lo, hi] = cells.range(cell, k);
-                    out[k] = tf.max_sigma(lo, hi);
+            .for_each(|(b, block)| {
+                for (i, out) in block.chunks_mut(n).enumerate() {
+                    let cell = b * BLOCK + i;
+                    for (k, tf) in tfs.iter().enumerate().take(n) {
+                        let [lo, hi] = cells.range(cell, k);
+                        out[k] = tf.max_sigma(lo, hi);
+                    }
                 }
             });
         // Summing in f32 can round below the exact sum; one ulp of headroom per term

@@ -362,8 +362,12 @@ impl BakedTf {
         }
         // Seven nested lerps can overshoot the stencil's range by a few ulps.
         let pad = 16.0 * f32::EPSILON * lo.abs().max(hi.abs());
-        let u0 = self.table_coord(lo - pad).floor() as usize;
-        let u1 = (self.table_coord(hi + pad).ceil() as usize).min(TABLE_INTERVALS);
+        // Floor and ceiling by truncation (no libm call on targets without SSE4.1): the
+        // cast saturates negative values and NaN to 0, as `floor() as usize` does.
+        let u0 = self.table_coord(lo - pad) as usize;
+        let c1 = self.table_coord(hi + pad);
+        let t1 = (c1 as usize).min(TABLE_INTERVALS);
+        let u1 = (t1 + ((t1 as f32) < c1) as usize).min(TABLE_INTERVALS);
         if u1 < u0 {
             return 0.0;
         }
