@@ -15,3 +15,4 @@ mod info;
 mod lighting;
 mod render;
 mod robust;
+mod view;
