@@ -15,12 +15,13 @@ use crate::majorant::MajorantGrid;
 use glam::{UVec3, Vec3};
 use mdwt_core::memory::OutOfMemory;
 use mdwt_core::{BakedTf, Volume};
+use std::sync::Arc;
 
 /// Ranges and majorants of small cells (`size` voxels per edge), addressed by
 /// grid-space point.
 #[derive(Clone, Debug)]
 pub struct FineMajorants {
-    cells: MacrocellGrid,
+    cells: Arc<MacrocellGrid>,
     majorants: MajorantGrid,
     inv_size: f32,
     max_cell: UVec3,
@@ -31,7 +32,14 @@ impl FineMajorants {
     /// majorants under `tfs` (one per channel). Fails before allocating when the grids
     /// would not fit.
     pub fn build(volume: &Volume, size: u32, tfs: &[BakedTf]) -> Result<Self, GridError> {
-        let cells = MacrocellGrid::build(volume, size)?;
+        let cells = Arc::new(MacrocellGrid::build(volume, size)?);
+        Ok(Self::from_cells(cells, tfs)?)
+    }
+
+    /// The majorants under `tfs` of value ranges built beforehand (with
+    /// [`MacrocellGrid::build`] at the fine cell size), so that instances of one volume
+    /// share the ranges and read no voxel.
+    pub fn from_cells(cells: Arc<MacrocellGrid>, tfs: &[BakedTf]) -> Result<Self, OutOfMemory> {
         let majorants = MajorantGrid::build(&cells, tfs)?;
         Ok(Self {
             inv_size: 1.0 / cells.size() as f32,
@@ -39,6 +47,11 @@ impl FineMajorants {
             cells,
             majorants,
         })
+    }
+
+    /// The fine value ranges (shareable between instances of the volume).
+    pub fn cells(&self) -> &Arc<MacrocellGrid> {
+        &self.cells
     }
 
     /// The bytes [`FineMajorants::build`] would hold for a `dims` volume of `channels`
@@ -78,6 +91,11 @@ impl FineMajorants {
     /// Bytes of ranges and majorants.
     pub fn bytes(&self) -> usize {
         self.cells.bytes() + self.majorants.bytes()
+    }
+
+    /// Bytes of the majorants alone (what an instance adds when it shares the ranges).
+    pub fn majorant_bytes(&self) -> usize {
+        self.majorants.bytes()
     }
 
     /// Cell edge in voxels.

@@ -111,8 +111,27 @@ impl VolumeMedium {
         Self::with_cells(volume, transform, tfs, unit_distance, cells)
     }
 
+    /// The fine value ranges a medium of `volume` on macrocells of `macrocell_size`
+    /// voxels uses ([`FINE_CELL`]-voxel cells), or `None` when it has no fine level
+    /// (they would not fit in [`FINE_BUDGET`], or the macrocells are not coarser).
+    /// Build them once per volume and pass them to [`VolumeMedium::with_shared_cells`]
+    /// to share them between instances.
+    pub fn fine_cells_for(
+        volume: &Volume,
+        macrocell_size: u32,
+    ) -> Result<Option<Arc<MacrocellGrid>>, MediumError> {
+        let wanted = macrocell_size.max(1) > FINE_CELL
+            && FineMajorants::bytes_for(volume.dims(), volume.num_channels(), FINE_CELL)
+                <= FINE_BUDGET;
+        Ok(if wanted {
+            Some(Arc::new(MacrocellGrid::build(volume, FINE_CELL)?))
+        } else {
+            None
+        })
+    }
+
     /// As [`VolumeMedium::new`] with macrocell ranges built beforehand (for `volume`,
-    /// with any macrocell size).
+    /// with any macrocell size); the fine ranges are built here.
     pub fn with_cells(
         volume: Arc<Volume>,
         transform: Affine3A,
@@ -121,10 +140,26 @@ impl VolumeMedium {
         cells: Arc<MacrocellGrid>,
     ) -> Result<Self, MediumError> {
         check_channels(&volume, tfs)?;
-        let (d, m) = (volume.dims(), cells.size());
-        let expected = glam::UVec3::new(d.x.div_ceil(m), d.y.div_ceil(m), d.z.div_ceil(m));
-        if cells.num_channels() != volume.num_channels() || cells.cell_dims() != expected {
-            return Err(MediumError::ForeignCells);
+        check_cells(&volume, &cells)?;
+        let fine = Self::fine_cells_for(&volume, cells.size())?;
+        Self::with_shared_cells(volume, transform, tfs, unit_distance, cells, fine)
+    }
+
+    /// As [`VolumeMedium::with_cells`] with the fine ranges built beforehand too (by
+    /// [`VolumeMedium::fine_cells_for`] for the same volume and macrocell size; `None`:
+    /// no fine level), so that instances of one volume share both.
+    pub fn with_shared_cells(
+        volume: Arc<Volume>,
+        transform: Affine3A,
+        tfs: &[TransferFunction],
+        unit_distance: f32,
+        cells: Arc<MacrocellGrid>,
+        fine_cells: Option<Arc<MacrocellGrid>>,
+    ) -> Result<Self, MediumError> {
+        check_channels(&volume, tfs)?;
+        check_cells(&volume, &cells)?;
+        if let Some(f) = &fine_cells {
+            check_cells(&volume, f)?;
         }
         if !(unit_distance.is_finite() && unit_distance > 0.0) {
             return Err(MediumError::UnitDistance(unit_distance));
@@ -137,13 +172,9 @@ impl VolumeMedium {
         let baked = bake(&volume, tfs, unit_distance);
         let majorants = MajorantGrid::build(&cells, &baked)?;
         check_density(&majorants, &volume)?;
-        let fine = if cells.size() > FINE_CELL
-            && FineMajorants::bytes_for(volume.dims(), volume.num_channels(), FINE_CELL)
-                <= FINE_BUDGET
-        {
-            Some(FineMajorants::build(&volume, FINE_CELL, &baked)?)
-        } else {
-            None
+        let fine = match fine_cells {
+            Some(f) => Some(FineMajorants::from_cells(f, &baked)?),
+            None => None,
         };
         let m = grid_to_world.matrix3;
         let min_world_spacing = m
@@ -256,9 +287,14 @@ impl VolumeMedium {
         self.cells.bytes() + self.majorants.bytes() + self.fine_bytes()
     }
 
-    /// Bytes of the fine majorants (0 when there are none).
+    /// Bytes of the fine ranges and majorants (0 when there are none).
     pub fn fine_bytes(&self) -> usize {
         self.fine.as_ref().map_or(0, FineMajorants::bytes)
+    }
+
+    /// Bytes of the fine majorants alone, without the (shareable) fine ranges.
+    pub fn fine_majorant_bytes(&self) -> usize {
+        self.fine.as_ref().map_or(0, FineMajorants::majorant_bytes)
     }
 
     /// The edge in voxels of the fine majorant cells, if the medium has them.
@@ -382,6 +418,16 @@ impl VolumeMedium {
         // q = W·p + o, so ∂σ/∂p = Wᵀ ∂σ/∂q.
         self.world_to_grid.matrix3.transpose() * g
     }
+}
+
+/// Ranges built for `volume`: as many channels, and the cell count of their size.
+fn check_cells(volume: &Volume, cells: &MacrocellGrid) -> Result<(), MediumError> {
+    let (d, m) = (volume.dims(), cells.size());
+    let expected = glam::UVec3::new(d.x.div_ceil(m), d.y.div_ceil(m), d.z.div_ceil(m));
+    if cells.num_channels() != volume.num_channels() || cells.cell_dims() != expected {
+        return Err(MediumError::ForeignCells);
+    }
+    Ok(())
 }
 
 /// Optical depth per voxel above which a medium is opaque at voxel resolution: tracking

@@ -208,7 +208,28 @@ fn volume_medium_constructors_check_what_they_are_given() {
         .unwrap(),
     );
     assert!(matches!(
-        VolumeMedium::with_cells(other, Affine3A::IDENTITY, &[tf(0.5)], 1.0, wrong).err(),
+        VolumeMedium::with_cells(
+            other.clone(),
+            Affine3A::IDENTITY,
+            &[tf(0.5)],
+            1.0,
+            wrong.clone()
+        )
+        .err(),
+        Some(MediumError::ForeignCells)
+    ));
+    // Fine ranges of another volume are refused too.
+    let own = Arc::new(MacrocellGrid::build(&other, 4).unwrap());
+    assert!(matches!(
+        VolumeMedium::with_shared_cells(
+            other,
+            Affine3A::IDENTITY,
+            &[tf(0.5)],
+            1.0,
+            own,
+            Some(wrong)
+        )
+        .err(),
         Some(MediumError::ForeignCells)
     ));
     // A failed TF change keeps the medium as it was.

@@ -47,7 +47,10 @@ pub(super) fn prepare(scene: &Scene, settings: &RenderSettings) -> Result<Prepar
         .or(scene.background)
         .unwrap_or(Vec3::ZERO);
     let start = Instant::now();
-    let mut shared: HashMap<(usize, u32), Arc<MacrocellGrid>> = HashMap::new();
+    // Per volume and macrocell size: the macrocell ranges and the fine ranges, built
+    // once and shared by every instance of the volume.
+    type Ranges = (Arc<MacrocellGrid>, Option<Arc<MacrocellGrid>>);
+    let mut shared: HashMap<(usize, u32), Ranges> = HashMap::new();
     let mut media = Vec::with_capacity(scene.instances.len());
     let mut accel_bytes = 0;
     for (i, inst) in scene.instances.iter().enumerate() {
@@ -61,30 +64,33 @@ pub(super) fn prepare(scene: &Scene, settings: &RenderSettings) -> Result<Prepar
             .unwrap_or(settings.macrocell_size)
             .max(1);
         let key = (Arc::as_ptr(&inst.volume) as usize, size);
-        let cells = match shared.get(&key) {
+        let (cells, fine) = match shared.get(&key) {
             Some(c) => c.clone(),
             None => {
                 let c = pool.install(|| MacrocellGrid::build(&inst.volume, size));
                 let c = Arc::new(c.map_err(|e| medium_error(e.into()))?);
-                accel_bytes += c.bytes();
-                shared.insert(key, c.clone());
-                c
+                let f = pool.install(|| VolumeMedium::fine_cells_for(&inst.volume, size));
+                let f = f.map_err(medium_error)?;
+                accel_bytes += c.bytes() + f.as_ref().map_or(0, |f| f.bytes());
+                shared.insert(key, (c.clone(), f.clone()));
+                (c, f)
             }
         };
         // SPEC section 2: the unit distance belongs to each volume.
         let unit_distance =
             inst.resolved_unit_distance(settings.unit_distance, scene.unit_distance);
         let medium = pool.install(|| {
-            VolumeMedium::with_cells(
+            VolumeMedium::with_shared_cells(
                 inst.volume.clone(),
                 inst.transform,
                 &tfs,
                 unit_distance,
                 cells,
+                fine,
             )
         });
         let medium = medium.map_err(medium_error)?;
-        accel_bytes += medium.majorants().bytes() + medium.fine_bytes();
+        accel_bytes += medium.majorants().bytes() + medium.fine_majorant_bytes();
         media.push(medium);
     }
     // The camera and lights are checked once the media are: a volume placed beyond
