@@ -44,9 +44,10 @@ pub struct MacrocellGrid {
 
 impl MacrocellGrid {
     /// Builds the ranges of `volume` for macrocells of `size³` voxels (`size` 0 counts
-    /// as 1), in parallel over slabs of cells, reading each voxel about once (see
-    /// [`slab_ranges`]). Fails, before allocating, when the grid would have more cells
-    /// than a `u32` can index or more bytes than the machine has.
+    /// as 1), in parallel over slabs of cells, reading each voxel about once (rows
+    /// swept once, the apron merged per row and per plane). Fails, before
+    /// allocating, when the grid would have more cells than a `u32` can index or more
+    /// bytes than the machine has.
     pub fn build(volume: &Volume, size: u32) -> Result<Self, GridError> {
         let size = size.max(1);
         let d = volume.dims();

@@ -37,7 +37,7 @@ mod transmittance;
 mod world;
 
 pub use error::{MediumError, RenderError};
-pub use medium::{MAX_CHANNELS, MAX_DEPTH_PER_VOXEL, VolumeMedium};
+pub use medium::{FINE_BUDGET, FINE_CELL, MAX_CHANNELS, MAX_DEPTH_PER_VOXEL, VolumeMedium};
 pub use render::{AbortHandle, PassOutcome, RenderStats, Renderer, SampleResult};
 pub use settings::{Aovs, Blend, Method, RenderSettings, SettingsError, ShadowEstimator};
 pub use trackers::Hit;
