@@ -11,13 +11,24 @@
 //!   majorant)` in ray order, for the kind of majorant a method needs
 //!   ([`MediumRay::segments`] with [`MediumRay::per_channel`], [`MediumRay::one_channel`],
 //!   [`MediumRay::summed`], [`MediumRay::maxed`] or [`MediumRay::blend_of`]);
-//! - *what the medium is at `t`*: [`MediumRay::sigma`], [`MediumRay::color`],
+//! - *what the medium is at `t`*: [`MediumRay::sigma_exceeds`] (a collision test),
+//!   [`MediumRay::color`],
 //!   [`MediumRay::at`] for several channels at one point, and the blended extinction
-//!   of every channel ([`MediumRay::blended_sigma`]).
+//!   of every channel ([`MediumRay::blended_sigma_exceeds`],
+//!   [`MediumRay::blended_sigma_unless_empty`]).
 //!
-//! How the segments are generated (today one DDA over the macrocell grid) is private to
-//! this module, so a hierarchical or empty-space-skipping traversal can replace it
-//! without a tracker changing.
+//! How the segments are generated is private to this module, so a hierarchical or
+//! empty-space-skipping traversal can replace it without a tracker changing. Today it
+//! is one DDA over the macrocell grid, clipped to the box of occupied macrocells (those
+//! with a non-zero majorant under the current TFs): outside it every majorant is zero,
+//! so a tracker would only pass through, and the DDA need not step those cells.
+//!
+//! **Fine majorants.** Where memory allows ([`FINE_BUDGET`]) a medium also holds
+//! majorants of 2-voxel cells ([`FineMajorants`]). The collision tests
+//! ([`MediumRay::sigma_exceeds`], [`MediumRay::blended_sigma_exceeds`]) compare the
+//! tracker's threshold `ξ·M` with the fine majorant first and evaluate the density only
+//! where it cannot prove the collision null: the same random numbers, the same
+//! decisions, far fewer fetches (the coarse grid stays what the DDA steps).
 //!
 //! **Units.** Everything a [`MediumRay`] answers is per *world* unit along the ray, so
 //! trackers can compare and combine instances freely. Transfer functions give
@@ -31,13 +42,25 @@ use crate::error::MediumError;
 use crate::settings::Blend;
 use crate::tracking::Counters;
 use glam::{Affine3A, Mat3A, Vec3};
-use mdwt_accel::{Dda, MacrocellGrid, MajorantGrid};
+use mdwt_accel::{Dda, FineMajorants, MacrocellGrid, MajorantGrid};
 use mdwt_core::{Aabb, BakedTf, Ray, Shading, TransferFunction, Volume};
 use std::sync::Arc;
 
 /// The most channels one instance may have: trackers keep one clock per channel on
 /// the stack, so the hot loop never allocates.
 pub const MAX_CHANNELS: usize = 64;
+
+/// Edge in voxels of the fine majorant cells, the size at which the paper's
+/// supplement finds method #3 fastest and at which our pre-test rejects the most.
+pub const FINE_CELL: u32 = 2;
+
+/// The most bytes a medium spends on fine majorants: a fine level is built only when
+/// its ranges and majorants fit (3.4 M 2-voxel cells of one channel, about 300³
+/// voxels; 1.2 M of four channels, about 210³). Larger volumes track on the coarse
+/// grid alone, which keeps their memory close to the data: 2-voxel ranges and
+/// majorants of four float32 channels would be 44 % of the voxels, and 4-voxel ones
+/// were measured slower than none on the 4 × 512³ volume (BENCHMARKS.md).
+pub const FINE_BUDGET: u64 = 64 << 20;
 
 /// One volume instance ready to be tracked. Rays are traced in the volume's *grid
 /// space* (voxel units, box `[0, X] × [0, Y] × [0, Z]`): the world ray is mapped by the
@@ -59,6 +82,12 @@ pub struct VolumeMedium {
     shading: Vec<Shading>,
     cells: Arc<MacrocellGrid>,
     majorants: MajorantGrid,
+    /// Where segments are generated: the grid-space box of the macrocells with a
+    /// non-zero majorant.
+    occupied_box: Occupied,
+    /// Majorants of [`FINE_CELL`]-voxel cells for the collision pre-test, when they
+    /// fit in [`FINE_BUDGET`] and are finer than the macrocells.
+    fine: Option<FineMajorants>,
 }
 
 impl VolumeMedium {
@@ -82,8 +111,27 @@ impl VolumeMedium {
         Self::with_cells(volume, transform, tfs, unit_distance, cells)
     }
 
+    /// The fine value ranges a medium of `volume` on macrocells of `macrocell_size`
+    /// voxels uses ([`FINE_CELL`]-voxel cells), or `None` when it has no fine level
+    /// (they would not fit in [`FINE_BUDGET`], or the macrocells are not coarser).
+    /// Build them once per volume and pass them to [`VolumeMedium::with_shared_cells`]
+    /// to share them between instances.
+    pub fn fine_cells_for(
+        volume: &Volume,
+        macrocell_size: u32,
+    ) -> Result<Option<Arc<MacrocellGrid>>, MediumError> {
+        let wanted = macrocell_size.max(1) > FINE_CELL
+            && FineMajorants::bytes_for(volume.dims(), volume.num_channels(), FINE_CELL)
+                <= FINE_BUDGET;
+        Ok(if wanted {
+            Some(Arc::new(MacrocellGrid::build(volume, FINE_CELL)?))
+        } else {
+            None
+        })
+    }
+
     /// As [`VolumeMedium::new`] with macrocell ranges built beforehand (for `volume`,
-    /// with any macrocell size).
+    /// with any macrocell size); the fine ranges are built here.
     pub fn with_cells(
         volume: Arc<Volume>,
         transform: Affine3A,
@@ -92,10 +140,26 @@ impl VolumeMedium {
         cells: Arc<MacrocellGrid>,
     ) -> Result<Self, MediumError> {
         check_channels(&volume, tfs)?;
-        let (d, m) = (volume.dims(), cells.size());
-        let expected = glam::UVec3::new(d.x.div_ceil(m), d.y.div_ceil(m), d.z.div_ceil(m));
-        if cells.num_channels() != volume.num_channels() || cells.cell_dims() != expected {
-            return Err(MediumError::ForeignCells);
+        check_cells(&volume, &cells)?;
+        let fine = Self::fine_cells_for(&volume, cells.size())?;
+        Self::with_shared_cells(volume, transform, tfs, unit_distance, cells, fine)
+    }
+
+    /// As [`VolumeMedium::with_cells`] with the fine ranges built beforehand too (by
+    /// [`VolumeMedium::fine_cells_for`] for the same volume and macrocell size; `None`:
+    /// no fine level), so that instances of one volume share both.
+    pub fn with_shared_cells(
+        volume: Arc<Volume>,
+        transform: Affine3A,
+        tfs: &[TransferFunction],
+        unit_distance: f32,
+        cells: Arc<MacrocellGrid>,
+        fine_cells: Option<Arc<MacrocellGrid>>,
+    ) -> Result<Self, MediumError> {
+        check_channels(&volume, tfs)?;
+        check_cells(&volume, &cells)?;
+        if let Some(f) = &fine_cells {
+            check_cells(&volume, f)?;
         }
         if !(unit_distance.is_finite() && unit_distance > 0.0) {
             return Err(MediumError::UnitDistance(unit_distance));
@@ -108,6 +172,10 @@ impl VolumeMedium {
         let baked = bake(&volume, tfs, unit_distance);
         let majorants = MajorantGrid::build(&cells, &baked)?;
         check_density(&majorants, &volume)?;
+        let fine = match fine_cells {
+            Some(f) => Some(FineMajorants::from_cells(f, &baked)?),
+            None => None,
+        };
         let m = grid_to_world.matrix3;
         let min_world_spacing = m
             .x_axis
@@ -115,6 +183,7 @@ impl VolumeMedium {
             .min(m.y_axis.length())
             .min(m.z_axis.length());
         Ok(Self {
+            occupied_box: occupied_box(&majorants, &cells, grid_box),
             grid_box,
             world_bounds,
             min_world_spacing,
@@ -128,6 +197,7 @@ impl VolumeMedium {
             tfs: baked,
             cells,
             majorants,
+            fine,
         })
     }
 
@@ -139,6 +209,13 @@ impl VolumeMedium {
         let baked = bake(&self.volume, tfs, self.unit_distance);
         let majorants = MajorantGrid::build(&self.cells, &baked)?;
         check_density(&majorants, &self.volume)?;
+        if let Some(f) = &mut self.fine {
+            // Before anything changes: a failure leaves the medium as it was.
+            let mut g = f.clone();
+            g.set_transfer_functions(&baked)?;
+            *f = g;
+        }
+        self.occupied_box = occupied_box(&majorants, &self.cells, self.grid_box);
         self.tfs = baked;
         self.majorants = majorants;
         self.shading = tfs.iter().map(|t| t.shading.unwrap_or_default()).collect();
@@ -205,9 +282,24 @@ impl VolumeMedium {
         self.min_world_spacing
     }
 
-    /// Bytes of acceleration data: macrocell ranges and majorants.
+    /// Bytes of acceleration data: macrocell ranges, majorants and fine majorants.
     pub fn accel_bytes(&self) -> usize {
-        self.cells.bytes() + self.majorants.bytes()
+        self.cells.bytes() + self.majorants.bytes() + self.fine_bytes()
+    }
+
+    /// Bytes of the fine ranges and majorants (0 when there are none).
+    pub fn fine_bytes(&self) -> usize {
+        self.fine.as_ref().map_or(0, FineMajorants::bytes)
+    }
+
+    /// Bytes of the fine majorants alone, without the (shareable) fine ranges.
+    pub fn fine_majorant_bytes(&self) -> usize {
+        self.fine.as_ref().map_or(0, FineMajorants::majorant_bytes)
+    }
+
+    /// The edge in voxels of the fine majorant cells, if the medium has them.
+    pub fn fine_cell(&self) -> Option<u32> {
+        self.fine.as_ref().map(FineMajorants::size)
     }
 
     /// `|A⁻¹ω|` for unit `ω` along `dir`: local length per world length.
@@ -231,11 +323,19 @@ impl VolumeMedium {
             .grid_box
             .intersect(&grid, tmin, tmax)
             .filter(|(a, b)| a < b)?;
+        // An empty interval (t0 ≥ t1) when the ray misses the occupied cells.
+        let (c0, c1) = match &self.occupied_box {
+            Occupied::All => (t0, t1),
+            Occupied::Part(b) => b.intersect(&grid, t0, t1).unwrap_or((t1, t1)),
+            Occupied::Nothing => (t1, t1),
+        };
         Some(MediumRay {
             medium: self,
             grid,
             t0,
             t1,
+            c0,
+            c1,
             scale: self.density_scale(ray.dir),
         })
     }
@@ -318,6 +418,16 @@ impl VolumeMedium {
         // q = W·p + o, so ∂σ/∂p = Wᵀ ∂σ/∂q.
         self.world_to_grid.matrix3.transpose() * g
     }
+}
+
+/// Ranges built for `volume`: as many channels, and the cell count of their size.
+fn check_cells(volume: &Volume, cells: &MacrocellGrid) -> Result<(), MediumError> {
+    let (d, m) = (volume.dims(), cells.size());
+    let expected = glam::UVec3::new(d.x.div_ceil(m), d.y.div_ceil(m), d.z.div_ceil(m));
+    if cells.num_channels() != volume.num_channels() || cells.cell_dims() != expected {
+        return Err(MediumError::ForeignCells);
+    }
+    Ok(())
 }
 
 /// Optical depth per voxel above which a medium is opaque at voxel resolution: tracking
@@ -414,6 +524,43 @@ fn is_orthonormal(m: Mat3A) -> bool {
         .all(|c| c.abs().max_element() <= 1e-6)
 }
 
+/// The fine bound of the blended extinction of `blend` at grid point `q`.
+#[inline(always)]
+fn fine_blend(f: &FineMajorants, blend: Blend, q: Vec3) -> f32 {
+    let cell = f.cell_at(q);
+    match blend {
+        Blend::Density => f.majorants().sum(cell),
+        Blend::Max | Blend::Mix => f.majorants().max(cell),
+    }
+}
+
+/// Which part of a volume's box holds medium.
+#[derive(Clone, Copy, Debug)]
+enum Occupied {
+    /// Every face of the box touches an occupied macrocell: nothing to clip.
+    All,
+    /// The grid-space box of the occupied macrocells, smaller than the volume's.
+    Part(Aabb),
+    /// No macrocell holds medium.
+    Nothing,
+}
+
+fn occupied_box(majorants: &MajorantGrid, cells: &MacrocellGrid, grid_box: Aabb) -> Occupied {
+    let Some([lo, hi]) = majorants.occupied_cells() else {
+        return Occupied::Nothing;
+    };
+    let m = cells.size();
+    let b = Aabb::new(
+        (lo * m).as_vec3(),
+        ((hi + 1) * m).as_vec3().min(grid_box.max),
+    );
+    if b.min == grid_box.min && b.max == grid_box.max {
+        Occupied::All
+    } else {
+        Occupied::Part(b)
+    }
+}
+
 fn bake(volume: &Volume, tfs: &[TransferFunction], unit_distance: f32) -> Vec<BakedTf> {
     volume
         .channels()
@@ -433,6 +580,10 @@ pub(crate) struct MediumRay<'a> {
     pub t0: f32,
     /// Where it leaves (or the caller's end).
     pub t1: f32,
+    /// The part of `[t0, t1]` inside the occupied macrocells (empty when `c0 ≥ c1`):
+    /// segments are generated only there.
+    c0: f32,
+    c1: f32,
     /// World extinction per unit of TF extinction along this ray.
     scale: f32,
 }
@@ -445,7 +596,8 @@ impl<'a> MediumRay<'a> {
     }
 
     /// The majorant segments of `kind` over `[t0, t_end)` (`t_end` clipped to `t1`),
-    /// in ray order, tiling the interval without gaps.
+    /// in ray order, without gaps, except that the stretches before and after the
+    /// occupied macrocells, where every majorant is zero, are left out.
     #[inline]
     pub fn segments<K: MajorantKind>(&self, kind: K, t_end: f32) -> Segments<K> {
         let cells = &self.medium.cells;
@@ -453,8 +605,8 @@ impl<'a> MediumRay<'a> {
             dda: Dda::new(
                 self.grid.origin,
                 self.grid.dir,
-                self.t0,
-                t_end.min(self.t1),
+                self.c0,
+                t_end.min(self.c1),
                 cells.cell_dims(),
                 cells.size() as f32,
             ),
@@ -492,10 +644,62 @@ impl<'a> MediumRay<'a> {
         BlendOf(&self.medium.majorants, blend, self.scale)
     }
 
-    /// Extinction of channel `n` at `t`.
+    /// Whether channel `n`'s extinction at `t` exceeds `threshold` (the test `ξ·m < σ`
+    /// of a tentative collision), evaluating the density only where the fine majorant
+    /// cannot already prove it does not; counts the evaluations it makes.
     #[inline(always)]
-    pub fn sigma(&self, n: usize, t: f32) -> f32 {
-        self.medium.sigma_at(n, self.grid.at(t)) * self.scale
+    pub fn sigma_exceeds(&self, n: usize, t: f32, threshold: f32, counters: &mut Counters) -> bool {
+        let q = self.grid.at(t);
+        if let Some(f) = &self.medium.fine {
+            // σ ≤ m_fine, and scaling by the same positive factor keeps the order.
+            if threshold >= f.majorants().channel(f.cell_at(q), n) * self.scale {
+                return false;
+            }
+        }
+        counters.density_samples += 1;
+        self.medium.sigma_at(n, q) * self.scale > threshold
+    }
+
+    /// Whether the blended extinction of every channel at `t` exceeds `threshold`, as
+    /// [`MediumRay::sigma_exceeds`] (counted as `N` density samples when evaluated).
+    #[inline(always)]
+    pub fn blended_sigma_exceeds(
+        &self,
+        blend: Blend,
+        t: f32,
+        threshold: f32,
+        counters: &mut Counters,
+    ) -> bool {
+        if self.fine_rules_out(blend, t, threshold) {
+            return false;
+        }
+        self.medium
+            .blended_sigma_at(blend, self.grid.at(t), counters)
+            * self.scale
+            > threshold
+    }
+
+    /// Whether the fine majorant alone proves the blended extinction of `blend` at `t`
+    /// to be at most `threshold` (false when the medium has no fine majorants).
+    #[inline(always)]
+    pub fn fine_rules_out(&self, blend: Blend, t: f32, threshold: f32) -> bool {
+        match &self.medium.fine {
+            Some(f) => threshold >= fine_blend(f, blend, self.grid.at(t)) * self.scale,
+            None => false,
+        }
+    }
+
+    /// Blended extinction of every channel at `t`, exactly 0 without a fetch where the
+    /// fine majorant is 0 (counted as `N` density samples when evaluated).
+    #[inline(always)]
+    pub fn blended_sigma_unless_empty(&self, blend: Blend, t: f32, counters: &mut Counters) -> f32 {
+        let q = self.grid.at(t);
+        if let Some(f) = &self.medium.fine
+            && fine_blend(f, blend, q) <= 0.0
+        {
+            return 0.0;
+        }
+        self.medium.blended_sigma_at(blend, q, counters) * self.scale
     }
 
     /// Colour of channel `n` at `t`.
@@ -512,12 +716,6 @@ impl<'a> MediumRay<'a> {
             q: self.grid.at(t),
             scale: self.scale,
         }
-    }
-
-    /// Blended extinction of every channel at `t` (counted as `N` density samples).
-    #[inline(always)]
-    pub fn blended_sigma(&self, blend: Blend, t: f32, counters: &mut Counters) -> f32 {
-        self.at(t).blended_sigma(blend, counters)
     }
 
     /// The medium at `t` unless the blended majorant of `blend` is zero there (empty
@@ -610,6 +808,14 @@ impl ChannelMajorants<'_> {
     #[inline(always)]
     pub fn get(&self, n: usize) -> f32 {
         self.values[n] * self.scale
+    }
+
+    /// All `N` majorants at once, for trackers compiled for `N` channels (one bounds
+    /// check instead of one per channel); `None` when the medium has another count.
+    #[inline(always)]
+    pub fn array<const N: usize>(&self) -> Option<[f32; N]> {
+        let v: &[f32; N] = self.values.try_into().ok()?;
+        Some(v.map(|m| m * self.scale))
     }
 }
 
