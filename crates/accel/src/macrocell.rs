@@ -79,6 +79,29 @@ impl MacrocellGrid {
         })
     }
 
+    /// A grid from ranges computed elsewhere: `ranges` holds `[min, max]` per cell per
+    /// channel, cell-major, for `cell_dims` cells of `size` voxels (a brick of a larger
+    /// volume, whose cells start at an offset into its voxels). `None` when the length
+    /// does not match.
+    pub fn from_ranges(
+        cell_dims: UVec3,
+        size: u32,
+        channels: usize,
+        ranges: Vec<[f32; 2]>,
+    ) -> Option<Self> {
+        let count = cell_dims.as_u64vec3().element_product();
+        (count <= u32::MAX as u64
+            && size > 0
+            && channels > 0
+            && ranges.len() as u64 == count * channels as u64)
+            .then_some(Self {
+                cell_dims,
+                size,
+                channels,
+                ranges,
+            })
+    }
+
     /// The cells per axis of a grid of `size`-voxel macrocells (`size ≥ 1`) over a
     /// `dims` volume, or an error when they are more than a `u32` cell index can name.
     pub fn cells_for(dims: UVec3, size: u32) -> Result<UVec3, GridError> {

@@ -106,6 +106,9 @@ pub enum RenderError {
         /// The system's reason.
         message: String,
     },
+    /// A render split across processes cannot go on (SPEC section 9).
+    #[error(transparent)]
+    Distributed(#[from] crate::render::DistributedError),
 }
 
 /// Why a volume instance cannot be prepared for tracking.

@@ -9,6 +9,11 @@
 //! - [`RenderSettings`] and [`Method`]: what to render and how (SPEC sections 4, 7).
 //! - [`VolumeMedium`]: one volume instance prepared for tracking (exposed for hosts
 //!   that want its acceleration statistics, as `mdwt info` does).
+//! - One image from several processes (SPEC section 9; the transport, MPI in the
+//!   `mdwt` command, is the host's): [`SampleSet`] shares of every pixel's samples
+//!   whose [`PixelSums`] add up, and [`BrickRenderer`], which tracks every sample
+//!   through this process's [`brick`]s of each volume and meets the others through
+//!   two reductions per pass ([`Collectives`]).
 //!
 //! Inside, one abstraction carries every tracker, in the shape of pbrt-v4's
 //! `SampleT_maj`: the medium hands out majorant segments along a ray (`medium`), one
@@ -25,6 +30,7 @@
 
 #![warn(missing_docs)]
 
+pub mod brick;
 mod error;
 mod march;
 mod medium;
@@ -38,6 +44,9 @@ mod world;
 
 pub use error::{MediumError, RenderError};
 pub use medium::{MAX_CHANNELS, MAX_DEPTH_PER_VOXEL, VolumeMedium};
-pub use render::{AbortHandle, PassOutcome, RenderStats, Renderer, SampleResult};
+pub use render::{
+    AbortHandle, BrickMedium, BrickRenderer, Collectives, DistributedError, PassOutcome, PixelSums,
+    RenderStats, Renderer, SampleResult, SampleSet, SumsError, SumsMerge, SumsPart, SumsPartMut,
+};
 pub use settings::{Aovs, Blend, Method, RenderSettings, SettingsError, ShadowEstimator};
 pub use trackers::Hit;

@@ -32,6 +32,7 @@ use crate::settings::Blend;
 use crate::tracking::Counters;
 use glam::{Affine3A, Mat3A, Vec3};
 use mdwt_accel::{Dda, MacrocellGrid, MajorantGrid};
+use mdwt_core::volume::ValueRange;
 use mdwt_core::{Aabb, BakedTf, Ray, Shading, TransferFunction, Volume};
 use std::sync::Arc;
 
@@ -59,6 +60,29 @@ pub struct VolumeMedium {
     shading: Vec<Shading>,
     cells: Arc<MacrocellGrid>,
     majorants: MajorantGrid,
+    /// Where the macrocell grid starts in the volume's grid (0 but for a brick).
+    cells_origin: Vec3,
+    /// The box gradient samples are clamped to: the grid box, or for a brick the whole
+    /// volume's box in the brick's grid.
+    clamp_box: Aabb,
+    /// The finite value ranges the TFs' default domains come from: the channels' own,
+    /// or for a brick the whole volume's.
+    value_ranges: Vec<Option<ValueRange>>,
+}
+
+/// The part of a larger volume's grid a medium covers: a brick (see `crate::brick`),
+/// whose volume holds the core voxels and an apron around them. Voxel coordinates are
+/// the brick volume's own.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct GridRegion {
+    /// First core voxel: the first macrocell starts here (the apron lies below it).
+    pub core_lo: glam::UVec3,
+    /// One past the last core voxel. The medium exists in `[core_lo, core_hi)` only.
+    pub core_hi: glam::UVec3,
+    /// The whole volume's grid box in the brick's voxel coordinates.
+    pub whole: Aabb,
+    /// The whole volume's finite value range per channel.
+    pub value_ranges: Vec<Option<ValueRange>>,
 }
 
 impl VolumeMedium {
@@ -91,8 +115,34 @@ impl VolumeMedium {
         unit_distance: f32,
         cells: Arc<MacrocellGrid>,
     ) -> Result<Self, MediumError> {
+        Self::in_region(volume, transform, tfs, unit_distance, cells, None)
+    }
+
+    /// As [`VolumeMedium::with_cells`], the medium restricted to `region` of the
+    /// volume's grid when given (a brick: `cells` then covers the region's core).
+    pub(crate) fn in_region(
+        volume: Arc<Volume>,
+        transform: Affine3A,
+        tfs: &[TransferFunction],
+        unit_distance: f32,
+        cells: Arc<MacrocellGrid>,
+        region: Option<GridRegion>,
+    ) -> Result<Self, MediumError> {
         check_channels(&volume, tfs)?;
-        let (d, m) = (volume.dims(), cells.size());
+        let full = Aabb::new(Vec3::ZERO, volume.dims().as_vec3());
+        let (lo, hi) = match &region {
+            Some(r) if r.core_lo.cmplt(r.core_hi).all() && r.core_hi.cmple(volume.dims()).all() => {
+                (r.core_lo, r.core_hi)
+            }
+            Some(_) => return Err(MediumError::ForeignCells),
+            None => (glam::UVec3::ZERO, volume.dims()),
+        };
+        let value_ranges = match region.as_ref() {
+            Some(r) if r.value_ranges.len() == volume.num_channels() => r.value_ranges.clone(),
+            Some(_) => return Err(MediumError::ForeignCells),
+            None => volume.channels().iter().map(|c| c.range()).collect(),
+        };
+        let (d, m) = (hi - lo, cells.size());
         let expected = glam::UVec3::new(d.x.div_ceil(m), d.y.div_ceil(m), d.z.div_ceil(m));
         if cells.num_channels() != volume.num_channels() || cells.cell_dims() != expected {
             return Err(MediumError::ForeignCells);
@@ -102,10 +152,10 @@ impl VolumeMedium {
         }
         let grid_to_world = transform * Affine3A::from_scale(volume.spacing());
         let world_to_grid = grid_to_world.inverse();
-        let grid_box = Aabb::new(Vec3::ZERO, volume.dims().as_vec3());
+        let grid_box = Aabb::new(lo.as_vec3(), hi.as_vec3());
         let world_bounds = grid_box.transformed(&grid_to_world);
         check_placement(&transform, &grid_to_world, &world_to_grid, &world_bounds)?;
-        let baked = bake(&volume, tfs, unit_distance);
+        let baked = bake(&value_ranges, tfs, unit_distance);
         let majorants = MajorantGrid::build(&cells, &baked)?;
         check_density(&majorants, &volume)?;
         let m = grid_to_world.matrix3;
@@ -128,6 +178,9 @@ impl VolumeMedium {
             tfs: baked,
             cells,
             majorants,
+            cells_origin: lo.as_vec3(),
+            clamp_box: region.as_ref().map_or(full, |r| r.whole),
+            value_ranges,
         })
     }
 
@@ -136,7 +189,7 @@ impl VolumeMedium {
     /// (including a medium too dense to track) nothing changes.
     pub fn set_transfer_functions(&mut self, tfs: &[TransferFunction]) -> Result<(), MediumError> {
         check_channels(&self.volume, tfs)?;
-        let baked = bake(&self.volume, tfs, self.unit_distance);
+        let baked = bake(&self.value_ranges, tfs, self.unit_distance);
         let majorants = MajorantGrid::build(&self.cells, &baked)?;
         check_density(&majorants, &self.volume)?;
         self.tfs = baked;
@@ -258,7 +311,9 @@ impl VolumeMedium {
     /// blended majorant of `blend` is zero there.
     #[inline]
     fn occupied(&self, q: Vec3, blend: Blend, scale: f32) -> Option<MediumPoint<'_>> {
-        let c = (q / self.cells.size() as f32).floor().as_ivec3();
+        let c = ((q - self.cells_origin) / self.cells.size() as f32)
+            .floor()
+            .as_ivec3();
         let c = c
             .clamp(glam::IVec3::ZERO, self.cells.cell_dims().as_ivec3() - 1)
             .as_uvec3();
@@ -304,12 +359,12 @@ impl VolumeMedium {
     /// a neighbour would leave the box.
     pub(crate) fn sigma_gradient(&self, n: usize, p: Vec3) -> Vec3 {
         let q = self.world_to_grid.transform_point3(p);
-        let hi = self.grid_box.max;
+        let (lo, hi) = (self.clamp_box.min, self.clamp_box.max);
         let mut g = Vec3::ZERO;
         for axis in 0..3 {
             let mut e = Vec3::ZERO;
             e[axis] = 1.0;
-            let (a, b) = ((q - e).max(Vec3::ZERO), (q + e).min(hi));
+            let (a, b) = ((q - e).max(lo), (q + e).min(hi));
             let h = b[axis] - a[axis];
             if h > 0.0 {
                 g[axis] = (self.sigma_at(n, b) - self.sigma_at(n, a)) / h;
@@ -414,12 +469,15 @@ fn is_orthonormal(m: Mat3A) -> bool {
         .all(|c| c.abs().max_element() <= 1e-6)
 }
 
-fn bake(volume: &Volume, tfs: &[TransferFunction], unit_distance: f32) -> Vec<BakedTf> {
-    volume
-        .channels()
+fn bake(
+    ranges: &[Option<ValueRange>],
+    tfs: &[TransferFunction],
+    unit_distance: f32,
+) -> Vec<BakedTf> {
+    ranges
         .iter()
         .zip(tfs)
-        .map(|(c, tf)| BakedTf::new(tf, c.range(), unit_distance))
+        .map(|(&range, tf)| BakedTf::new(tf, range, unit_distance))
         .collect()
 }
 
@@ -451,7 +509,7 @@ impl<'a> MediumRay<'a> {
         let cells = &self.medium.cells;
         Segments {
             dda: Dda::new(
-                self.grid.origin,
+                self.grid.origin - self.medium.cells_origin,
                 self.grid.dir,
                 self.t0,
                 t_end.min(self.t1),

@@ -65,14 +65,14 @@ impl Shader {
         visibility: &mut impl FnMut(&ShadowRay) -> f32,
     ) -> Vec3 {
         let mut s = Vec3::splat(self.ambient);
-        for light in &self.lights {
+        for (index, light) in self.lights.iter().enumerate() {
             let ls = light.sample(p);
             let g = g(&ls);
             if g <= 0.0 {
                 continue;
             }
             let v = if self.shadows {
-                visibility(&ShadowRay::new(p, surface_origin, &ls))
+                visibility(&ShadowRay::new(p, surface_origin, &ls, index))
             } else {
                 1.0
             };
@@ -183,10 +183,13 @@ pub(crate) struct ShadowRay {
     pub surface: Ray,
     /// Distance to the light along `surface`.
     pub surface_t_max: f32,
+    /// Which of the shader's lights it goes to (a distributed render estimates each
+    /// light's transmittance beforehand).
+    pub light: usize,
 }
 
 impl ShadowRay {
-    fn new(p: Vec3, surface_origin: Vec3, ls: &LightSample) -> Self {
+    fn new(p: Vec3, surface_origin: Vec3, ls: &LightSample, light: usize) -> Self {
         let dir = ls.to_light;
         let surface_t_max = if surface_origin == p {
             ls.distance
@@ -200,6 +203,7 @@ impl ShadowRay {
             medium_t_max: ls.distance,
             surface: Ray::new(surface_origin, dir),
             surface_t_max,
+            light,
         }
     }
 }

@@ -7,6 +7,7 @@ mod util;
 
 mod closed_form;
 mod determinism;
+mod distributed;
 mod lighting;
 mod live;
 mod marchers;

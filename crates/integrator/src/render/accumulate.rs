@@ -13,6 +13,8 @@
 //! sample overwrites the sums instead of adding to them, so a reset costs nothing per
 //! pixel.
 
+mod sums;
+
 use super::SampleResult;
 use crate::settings::Aovs;
 use crate::tracking::Counters;
@@ -26,17 +28,27 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 /// small image, large enough that task overhead vanishes.
 const BAND_ROWS: usize = 4;
 
-/// Per-pixel sums behind the image and its extra layers.
+pub use sums::{SampleSet, SumsError, SumsMerge, SumsPart, SumsPartMut};
+
+/// The accumulation under the name the renderer has always used for it.
+pub(super) type Accum = PixelSums;
+
+/// Per-pixel sums behind the image and its extra layers: what a [`Renderer`]
+/// accumulates, and what processes that render parts of one image combine (see
+/// [`PixelSums::merge`] and the `sums` module).
+///
+/// [`Renderer`]: super::Renderer
 #[derive(Clone, Debug, Default)]
-pub(super) struct Accum {
+pub struct PixelSums {
     /// Image width in pixels.
     width: usize,
     /// Samples per pixel done in each band of [`BAND_ROWS`] rows.
     done: Vec<u32>,
     /// Sums of RGBA and of RGBA², in f64 so thousands of samples lose nothing.
     rgba: Vec<[f64; 8]>,
-    /// Sum of depths and count of samples with a depth (when the depth layer is on).
-    depth: Vec<(f64, u32)>,
+    /// Sum of depths and count of samples with a depth (when the depth layer is on);
+    /// the count in `f64` (exact to 2^53) so that both reduce as one flat array.
+    depth: Vec<[f64; 2]>,
     /// Per pixel, how many samples hit each channel (when the channel layer is on).
     channel: Vec<u32>,
     /// Channel slots per pixel in `channel` (the most channels of any instance).
@@ -50,7 +62,7 @@ pub(super) struct Accum {
 /// One pixel's slice of [`Accum`], for the parallel bands.
 struct PixelAccum<'a> {
     rgba: &'a mut [f64; 8],
-    depth: Option<&'a mut (f64, u32)>,
+    depth: Option<&'a mut [f64; 2]>,
     channel: Option<&'a mut [u32]>,
     samples: Option<&'a mut u64>,
 }
@@ -62,7 +74,7 @@ impl PixelAccum<'_> {
         if first {
             *self.rgba = [0.0; 8];
             if let Some(d) = self.depth.as_deref_mut() {
-                *d = (0.0, 0);
+                *d = [0.0; 2];
             }
             if let Some(c) = self.channel.as_deref_mut() {
                 c.fill(0);
@@ -77,8 +89,8 @@ impl PixelAccum<'_> {
             self.rgba[4 + c] += v * v;
         }
         if let (Some(d), Some(t)) = (self.depth.as_deref_mut(), r.depth) {
-            d.0 += t as f64;
-            d.1 += 1;
+            d[0] += t as f64;
+            d[1] += 1.0;
         }
         if let (Some(c), Some(h)) = (self.channel.as_deref_mut(), r.hit) {
             c[h.channel] += 1;
@@ -93,7 +105,12 @@ impl Accum {
     /// Sums for a `width × height` image and the layers `aovs` asks for, with `slots`
     /// channel counters per pixel, no sample taken yet; an error, before anything is
     /// allocated, when they do not fit in memory.
-    pub fn new(width: usize, height: usize, aovs: Aovs, slots: usize) -> Result<Self, OutOfMemory> {
+    pub(crate) fn new(
+        width: usize,
+        height: usize,
+        aovs: Aovs,
+        slots: usize,
+    ) -> Result<Self, OutOfMemory> {
         let pixels = (width as u64) * (height as u64);
         let layer = |on: bool, len: u64| if on { len } else { 0 };
         let (depth, channel, samples) = (
@@ -116,7 +133,7 @@ impl Accum {
             width,
             done: memory::vec(what, height.div_ceil(BAND_ROWS) as u64, 0)?,
             rgba: memory::vec(what, pixels, [0.0; 8])?,
-            depth: memory::vec(what, depth, (0.0, 0))?,
+            depth: memory::vec(what, depth, [0.0; 2])?,
             channel: memory::vec(what, channel, 0)?,
             slots,
             samples: memory::vec(what, samples, 0)?,
@@ -125,7 +142,7 @@ impl Accum {
     }
 
     /// Forgets every sample (the sums are overwritten by each band's next sample).
-    pub fn restart(&mut self) {
+    pub(crate) fn restart(&mut self) {
         self.done.fill(0);
     }
 
@@ -136,11 +153,13 @@ impl Accum {
 
     /// Brings every band to `target` samples per pixel, traced by
     /// `sample(px, py, s, counters)`, in parallel on the current rayon pool; stops at
-    /// the next whole round of samples once `abort` is set. Returns the summed work
-    /// counters.
-    pub fn add_samples(
+    /// the next whole round of samples once `abort` is set. The `k`-th sample a band
+    /// takes is sample `s = set.index(k)` of its pixels (every sample in order for
+    /// [`SampleSet::ALL`]). Returns the summed work counters.
+    pub(crate) fn add_samples(
         &mut self,
         target: u32,
+        set: SampleSet,
         abort: &AtomicBool,
         sample: impl Fn(u32, u32, u32, &mut Counters) -> SampleResult + Sync,
     ) -> Counters {
@@ -165,7 +184,7 @@ impl Accum {
             |(b, (((done, rgba), mut depth), (mut channel, mut dsamples)))| {
                 let mut counters = Counters::default();
                 while *done < target && !abort.load(Ordering::Relaxed) {
-                    let s = *done;
+                    let (k, s) = (*done, set.index(*done));
                     for (i, rgba) in rgba.iter_mut().enumerate() {
                         let pixel = b * band + i;
                         let (px, py) = ((pixel % width) as u32, (pixel / width) as u32);
@@ -177,9 +196,9 @@ impl Accum {
                                 .map(|c| &mut c[i * slots..(i + 1) * slots]),
                             samples: dsamples.as_deref_mut().map(|s| &mut s[i]),
                         };
-                        acc.add(&sample(px, py, s, &mut counters), s == 0);
+                        acc.add(&sample(px, py, s, &mut counters), k == 0);
                     }
-                    *done = s + 1;
+                    *done = k + 1;
                 }
                 density.fetch_add(counters.density_samples, Ordering::Relaxed);
                 nulls.fetch_add(counters.null_collisions, Ordering::Relaxed);
@@ -199,7 +218,7 @@ impl Accum {
 
     /// Writes each pixel's mean RGBA into `out` (`4 × pixels` floats, row 0 first);
     /// pixels without a sample are transparent black.
-    pub fn means_into(&self, out: &mut [f32]) {
+    pub(crate) fn means_into(&self, out: &mut [f32]) {
         for (pixel, (o, a)) in out.chunks_exact_mut(4).zip(&self.rgba).enumerate() {
             match self.count(pixel) {
                 0 => o.fill(0.0),
@@ -217,14 +236,14 @@ impl Accum {
     /// (SPEC section 6): `depth` the mean distance to the first collision over the
     /// samples that had one (∞ where none did), `channel` the channel most samples
     /// collided with (−1 where none did), `samples` density evaluations per sample.
-    pub fn image(&self, width: u32, height: u32) -> Image {
+    pub(crate) fn image(&self, width: u32, height: u32) -> Image {
         let mut im = Image::new(width, height);
         self.means_into(im.pixels.as_flattened_mut());
         let traced = |pixel: usize| self.count(pixel) > 0;
         if self.aovs.depth {
-            let values = self.depth.iter().enumerate().map(|(p, &(s, k))| {
-                if traced(p) && k > 0 {
-                    (s / k as f64) as f32
+            let values = self.depth.iter().enumerate().map(|(p, &[s, k])| {
+                if traced(p) && k > 0.0 {
+                    (s / k) as f32
                 } else {
                     f32::INFINITY
                 }

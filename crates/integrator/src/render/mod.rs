@@ -7,8 +7,12 @@
 //! macrocell ranges; nothing else rebuilds anything) and restarting the accumulation.
 
 mod accumulate;
+mod distributed;
 mod sample;
 mod setup;
+
+pub use accumulate::{PixelSums, SampleSet, SumsError, SumsMerge, SumsPart, SumsPartMut};
+pub use distributed::{BrickMedium, BrickRenderer, Collectives, DistributedError};
 
 use crate::error::RenderError;
 use crate::march::MarchParams;
@@ -380,12 +384,21 @@ impl Renderer {
     /// behind). Sample `s` of a pixel always uses the same random numbers, so any split
     /// into passes gives the same image.
     pub fn render_pass(&mut self, samples: u32) -> PassOutcome {
+        self.render_pass_of(SampleSet::ALL, samples)
+    }
+
+    /// [`render_pass`](Self::render_pass) taking only the samples of `set`: the `k`-th
+    /// sample a pixel accumulates is sample `set.index(k)` of a single-process render
+    /// (same random stream), so renderers taking [`SampleSet::strided`] shares
+    /// accumulate, between them, exactly the samples of one (see [`PixelSums`]).
+    /// [`samples_done`](Self::samples_done) counts the samples of the set.
+    pub fn render_pass_of(&mut self, set: SampleSet, samples: u32) -> PassOutcome {
         let start = Instant::now();
         let target = self.stats.spp.saturating_add(samples);
         let mut accum = std::mem::take(&mut self.accum);
         let this = &*self;
         let counters = this.pool.install(|| {
-            accum.add_samples(target, &this.abort, |px, py, s, counters| {
+            accum.add_samples(target, set, &this.abort, |px, py, s, counters| {
                 this.sample(px, py, s, counters)
             })
         });
