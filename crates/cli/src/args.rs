@@ -165,6 +165,12 @@ pub struct RenderArgs {
     /// plain (a line every few seconds with spp done, rate and ETA) or none.
     #[arg(long, value_name = "MODE", default_value = "auto")]
     pub progress: String,
+    /// Under `mpirun` (an mdwt built with `--features mpi`, SPEC section 9): split the
+    /// render over the ranks by `samples` (every rank holds the scene and renders a
+    /// share of each pixel's samples; the default) or `bricks` (every rank holds one
+    /// brick of each volume).
+    #[arg(long, value_name = "samples|bricks")]
+    pub distribute: Option<String>,
 }
 
 #[derive(Args, Debug)]
@@ -200,6 +206,17 @@ pub struct InfoArgs {
     /// Print the report as one JSON document (for scripts and batch jobs).
     #[arg(long)]
     pub json: bool,
+    /// With `bricks`: the brick layout `mdwt render --distribute bricks` would use
+    /// over `--ranks` processes, and the memory each would hold (no MPI needed).
+    #[arg(long, value_name = "bricks", requires = "ranks")]
+    pub distribute: Option<String>,
+    /// Processes of the `--distribute` layout.
+    #[arg(long, value_name = "P", value_parser = clap::value_parser!(u32).range(1..=1_000_000), requires = "distribute")]
+    pub ranks: Option<u32>,
+    /// The layout with the two-voxel apron gradient shading needs (as `render
+    /// --gradient-shading` reads it).
+    #[arg(long = "gradient-shading", requires = "distribute")]
+    pub gradient_shading: bool,
 }
 
 /// Parses `args`; on failure prints clap's first line (SPEC: one `error:` line) and
@@ -222,11 +239,21 @@ where
             }
             _ => {
                 let text = e.render().to_string();
-                let first = text
-                    .lines()
-                    .find(|l| !l.trim().is_empty())
-                    .unwrap_or("error: bad arguments");
-                let first = first.trim_start_matches("error: ");
+                let mut lines = text.lines().skip_while(|l| l.trim().is_empty());
+                let mut first = lines
+                    .next()
+                    .unwrap_or("error: bad arguments")
+                    .trim_start_matches("error: ")
+                    .to_string();
+                // "the following required arguments were not provided:" lists them on
+                // the indented lines below: they belong in the one line.
+                if first.ends_with(':') {
+                    let listed: Vec<&str> = lines
+                        .take_while(|l| l.starts_with(' ') && !l.trim().is_empty())
+                        .map(str::trim)
+                        .collect();
+                    first = format!("{first} {}", listed.join(", "));
+                }
                 eprintln!("error: {first} (see `mdwt --help`)");
                 ExitCode::from(2)
             }

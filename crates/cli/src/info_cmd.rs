@@ -54,6 +54,21 @@ pub fn run(a: InfoArgs) -> Result<(), CliError> {
         }
     };
     let sc = &input.scene;
+    let layout = match (&a.distribute, a.ranks) {
+        (Some(mode), Some(ranks)) => match crate::distribute::Mode::parse(mode)? {
+            crate::distribute::Mode::Bricks => Some(crate::distribute::info_layout(
+                sc,
+                ranks as usize,
+                a.gradient_shading,
+            )?),
+            crate::distribute::Mode::Samples => {
+                return Err(CliError(
+                    "--distribute: info describes the bricks layout (samples mode holds the whole scene on every rank)".into(),
+                ));
+            }
+        },
+        _ => None,
+    };
     let reports = sc
         .instances
         .iter()
@@ -78,6 +93,10 @@ pub fn run(a: InfoArgs) -> Result<(), CliError> {
             "instances": reports.iter().map(InstanceReport::json).collect::<Vec<_>>(),
             "warnings": input.warnings,
         });
+        let mut doc = doc;
+        if let (Some((_, layout)), Some(map)) = (&layout, doc.as_object_mut()) {
+            map.insert("distribute".into(), layout.clone());
+        }
         crate::print_stdout(&(serde_json::to_string_pretty(&doc)? + "\n"));
         return Ok(());
     }
@@ -97,6 +116,9 @@ pub fn run(a: InfoArgs) -> Result<(), CliError> {
     );
     for (i, r) in reports.iter().enumerate() {
         r.text(&mut o, i);
+    }
+    if let Some((text, _)) = &layout {
+        o.push_str(text);
     }
     crate::print_stdout(&o);
     Ok(())

@@ -264,7 +264,7 @@ pub fn is_gltf(path: &std::path::Path) -> bool {
 }
 
 /// Channels without a TF get the default colour map of their index.
-fn complete(tfs: &[Option<TransferFunction>]) -> Vec<TransferFunction> {
+pub(crate) fn complete(tfs: &[Option<TransferFunction>]) -> Vec<TransferFunction> {
     tfs.iter()
         .enumerate()
         .map(|(i, t)| {

@@ -6,6 +6,7 @@
 
 mod args;
 mod bench_cmd;
+mod distribute;
 mod info_cmd;
 mod input;
 mod interrupt;

@@ -14,6 +14,59 @@ use std::time::{Duration, Instant};
 /// Renders and writes the outputs; exit status 0, or `128 + signal` when SIGINT or
 /// SIGTERM stopped the render early (what was rendered is still written).
 pub fn run(a: RenderArgs) -> Result<ExitCode, CliError> {
+    if a.distribute.is_some() || crate::distribute::launched_by_mpi() {
+        return crate::distribute::run(a);
+    }
+    let checked = check(&a)?;
+    let mut settings = setup::settings(&a.volume, &a.view, checked.method)?;
+    settings.aovs = aovs(&a.aov)?;
+    let input = setup::scene(&a.volume, &a.view)?;
+    (settings.width, settings.height) = setup::image_size(&a.view, &input.scene);
+    if !a.quiet {
+        for w in &input.warnings {
+            eprintln!("warning: {w}");
+        }
+    }
+    let mut renderer = Renderer::new(&input.scene, settings)
+        .map_err(|e| CliError(format!("{}: {e}", input.label)))?;
+
+    let interrupts = Interrupts::install()
+        .map_err(|e| CliError(format!("cannot handle interrupt signals: {e}")))?;
+    let start = Instant::now();
+    let spp = a.view.spp;
+    let mut progress = Progress::new(spp, checked.progress);
+    {
+        let _watcher = interrupts.watch(renderer.abort_handle());
+        while renderer.samples_done() < spp && interrupts.received().is_none() {
+            renderer.render_pass(1);
+            progress.update(renderer.samples_done(), start.elapsed());
+            if checked.limit.is_some_and(|l| start.elapsed() >= l) {
+                break;
+            }
+        }
+    }
+    progress.finish();
+    let outputs = Outputs {
+        background: input.scene.background,
+        macrocell: macrocell_sizes(&input.scene),
+        load_seconds: input.load_seconds,
+        extra: serde_json::Map::new(),
+    };
+    write_outputs(&a, &renderer, &outputs)?;
+    Ok(finish(&a, &renderer, interrupts.received()))
+}
+
+/// The flags of `render` checked before anything is loaded.
+pub(crate) struct Checked {
+    pub method: mdwt_integrator::Method,
+    pub progress: progress::Mode,
+    /// `--time-limit` (a limit too large for a `Duration` is none).
+    pub limit: Option<Duration>,
+}
+
+/// Checks the flags that need no input: method, progress mode, output path, time
+/// limit.
+pub(crate) fn check(a: &RenderArgs) -> Result<Checked, CliError> {
     let method = setup::method(&a.method)?;
     let mode = progress::Mode::parse(&a.progress).ok_or_else(|| {
         CliError(format!(
@@ -30,39 +83,33 @@ pub fn run(a: RenderArgs) -> Result<ExitCode, CliError> {
             )));
         }
     }
-    let mut settings = setup::settings(&a.volume, &a.view, method)?;
-    settings.aovs = aovs(&a.aov)?;
-    let input = setup::scene(&a.volume, &a.view)?;
-    (settings.width, settings.height) = setup::image_size(&a.view, &input.scene);
-    if !a.quiet {
-        for w in &input.warnings {
-            eprintln!("warning: {w}");
-        }
-    }
-    let mut renderer = Renderer::new(&input.scene, settings)
-        .map_err(|e| CliError(format!("{}: {e}", input.label)))?;
+    Ok(Checked {
+        method,
+        progress: mode,
+        limit: a
+            .time_limit
+            .and_then(|t| Duration::try_from_secs_f64(t).ok()),
+    })
+}
 
-    let interrupts = Interrupts::install()
-        .map_err(|e| CliError(format!("cannot handle interrupt signals: {e}")))?;
-    let start = Instant::now();
-    // Checked positive above; a limit too large for a `Duration` is no limit.
-    let limit = a
-        .time_limit
-        .and_then(|t| Duration::try_from_secs_f64(t).ok());
-    let spp = a.view.spp;
-    let mut progress = Progress::new(spp, mode);
-    {
-        let _watcher = interrupts.watch(renderer.abort_handle());
-        while renderer.samples_done() < spp && interrupts.received().is_none() {
-            renderer.render_pass(1);
-            progress.update(renderer.samples_done(), start.elapsed());
-            if limit.is_some_and(|l| start.elapsed() >= l) {
-                break;
-            }
-        }
-    }
-    progress.finish();
+/// What the outputs need beyond the renderer.
+pub(crate) struct Outputs {
+    /// The scene's background (under `--background`).
+    pub background: Option<glam::Vec3>,
+    /// `macrocell` of `--stats`.
+    pub macrocell: serde_json::Value,
+    /// Seconds spent loading the input.
+    pub load_seconds: f64,
+    /// More `--stats` fields (a distributed render's ranks).
+    pub extra: serde_json::Map<String, serde_json::Value>,
+}
 
+/// Writes the image, its layers and `--stats` of `renderer`.
+pub(crate) fn write_outputs(
+    a: &RenderArgs,
+    renderer: &Renderer,
+    outputs: &Outputs,
+) -> Result<(), CliError> {
     let mut image = renderer.image();
     if is_png(&a.output) {
         // PNG has no layers: each goes beside the image as a false-colour picture.
@@ -80,20 +127,20 @@ pub fn run(a: RenderArgs) -> Result<ExitCode, CliError> {
     }
     // SPEC section 6: straight alpha over black; over another background the PNG is the
     // opaque picture over it.
-    let background = renderer.settings().background.or(input.scene.background);
+    let background = renderer.settings().background.or(outputs.background);
     let alpha = !a.no_alpha && background.is_none_or(|b| b == glam::Vec3::ZERO);
     mdwt_io::write_image(&a.output, &image, alpha)?;
     let stats = renderer.stats();
     if let Some(path) = &a.stats {
-        let json = serde_json::json!({
-            "method": method.name(),
+        let mut json = serde_json::json!({
+            "method": renderer.settings().method.name(),
             "width": renderer.settings().width,
             "height": renderer.settings().height,
             "spp": stats.spp,
             "threads": stats.threads,
             "seed": a.view.seed,
-            "macrocell": macrocell_sizes(&input.scene),
-            "load_seconds": input.load_seconds,
+            "macrocell": outputs.macrocell,
+            "load_seconds": outputs.load_seconds,
             "build_seconds": stats.build_seconds,
             "bvh_seconds": stats.bvh_seconds,
             "render_seconds": stats.render_seconds,
@@ -102,19 +149,29 @@ pub fn run(a: RenderArgs) -> Result<ExitCode, CliError> {
             "null_collisions": stats.null_collisions,
             "accel_bytes": stats.accel_bytes,
         });
+        if let Some(map) = json.as_object_mut() {
+            map.extend(outputs.extra.clone());
+        }
         let text = serde_json::to_string_pretty(&json)?;
         std::fs::write(path, text + "\n")
             .map_err(|e| CliError(format!("{}: {e}", path.display())))?;
     }
-    if let Some(signal) = interrupts.received() {
+    Ok(())
+}
+
+/// The closing line and the exit status: `128 + signal` after an interrupt.
+pub(crate) fn finish(a: &RenderArgs, renderer: &Renderer, signal: Option<i32>) -> ExitCode {
+    let stats = renderer.stats();
+    if let Some(signal) = signal {
         // Said even with --quiet: the output is not what was asked for.
         eprintln!(
-            "interrupted by {}: wrote {} with {} of {spp} spp",
+            "interrupted by {}: wrote {} with {} of {} spp",
             interrupt::name(signal),
             a.output.display(),
-            stats.spp
+            stats.spp,
+            a.view.spp
         );
-        return Ok(ExitCode::from((128 + signal) as u8));
+        return ExitCode::from((128 + signal) as u8);
     }
     if !a.quiet {
         eprintln!(
@@ -123,15 +180,15 @@ pub fn run(a: RenderArgs) -> Result<ExitCode, CliError> {
             renderer.settings().width,
             renderer.settings().height,
             stats.spp,
-            method,
+            renderer.settings().method,
             stats.render_seconds,
             stats.build_seconds
         );
     }
-    Ok(ExitCode::SUCCESS)
+    ExitCode::SUCCESS
 }
 
-fn aovs(names: &[String]) -> Result<Aovs, CliError> {
+pub(crate) fn aovs(names: &[String]) -> Result<Aovs, CliError> {
     let mut a = Aovs::default();
     for n in names {
         match n.as_str() {
@@ -201,7 +258,7 @@ fn check_output(path: &Path) -> Result<(), CliError> {
 
 /// The macrocell edge the render used: one number when every instance shares it (the
 /// usual case), else one per instance.
-fn macrocell_sizes(scene: &mdwt_core::Scene) -> serde_json::Value {
+pub(crate) fn macrocell_sizes(scene: &mdwt_core::Scene) -> serde_json::Value {
     let sizes: Vec<u32> = scene
         .instances
         .iter()

@@ -31,6 +31,16 @@ fn positive(flag: &str, v: Option<f32>, what: &str) -> Result<(), CliError> {
 /// Loads the scene of `volume` and applies the view flags to it: camera and lights
 /// replace the scene's when given (and lights given so are not auto-exposed).
 pub fn scene(volume: &VolumeArgs, view: &ViewArgs) -> Result<Input, CliError> {
+    // The flags are checked before anything is loaded.
+    apply_view(&mut Scene::default(), view)?;
+    let mut input = input::load(volume, &view.tf)?;
+    apply_view(&mut input.scene, view)?;
+    Ok(input)
+}
+
+/// Checks the view flags and applies them to `scene`: `--camera` and `--light`
+/// replace the scene's (lights given so are not auto-exposed).
+pub fn apply_view(scene: &mut Scene, view: &ViewArgs) -> Result<(), CliError> {
     positive(
         "--unit-distance",
         view.unit_distance,
@@ -50,7 +60,6 @@ pub fn scene(volume: &VolumeArgs, view: &ViewArgs) -> Result<Input, CliError> {
             .map_err(|e| CliError(format!("--light: {e}")))?;
         lights.push(light);
     }
-    let mut input = input::load(volume, &view.tf)?;
     if let Some(c) = view.camera {
         let camera = Camera::look_at(
             Vec3::new(c[0], c[1], c[2]),
@@ -62,14 +71,14 @@ pub fn scene(volume: &VolumeArgs, view: &ViewArgs) -> Result<Input, CliError> {
         camera
             .validate()
             .map_err(|e| CliError(format!("--camera: {e}")))?;
-        input.scene.camera = Some(camera);
+        scene.camera = Some(camera);
     }
     if !lights.is_empty() {
-        input.scene.lights = lights;
+        scene.lights = lights;
         // SPEC section 3: lights from `--light` are used as given (unless `--exposure`).
-        input.scene.exposure = None;
+        scene.exposure = None;
     }
-    Ok(input)
+    Ok(())
 }
 
 /// The image size: `--width`/`--height`, completed from the aspect ratio of the

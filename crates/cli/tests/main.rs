@@ -7,11 +7,14 @@
 mod program;
 mod util;
 
+mod distribute;
 mod errors;
 mod formats;
 mod gltf;
 mod gltf_export;
 mod info;
 mod lighting;
+#[cfg(feature = "mpi")]
+mod mpi;
 mod render;
 mod robust;

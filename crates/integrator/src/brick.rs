@@ -385,9 +385,9 @@ pub trait VoxelRows: Send + Sync {
 }
 
 /// A channel in memory as [`VoxelRows`].
-pub struct ChannelRows<'a>(pub &'a Channel);
+pub struct ChannelRows(pub Arc<Channel>);
 
-impl VoxelRows for ChannelRows<'_> {
+impl VoxelRows for ChannelRows {
     fn name(&self) -> &str {
         self.0.name()
     }
@@ -837,7 +837,11 @@ mod tests {
     fn slab_scans_are_the_macrocell_grid() {
         let dims = UVec3::new(13, 9, 22);
         let v = volume(dims, 3, false);
-        let rows: Vec<ChannelRows> = v.channels().iter().map(|c| ChannelRows(c)).collect();
+        let rows: Vec<ChannelRows> = v
+            .channels()
+            .iter()
+            .map(|c| ChannelRows(c.clone()))
+            .collect();
         let rows: Vec<&dyn VoxelRows> = rows.iter().map(|r| r as &dyn VoxelRows).collect();
         for m in [1, 4, 5] {
             let grid = MacrocellGrid::build(&v, m).unwrap();
@@ -927,7 +931,11 @@ mod tests {
             transform,
             value_ranges: v.channels().iter().map(|c| c.range()).collect(),
         };
-        let rows: Vec<ChannelRows> = v.channels().iter().map(|c| ChannelRows(c)).collect();
+        let rows: Vec<ChannelRows> = v
+            .channels()
+            .iter()
+            .map(|c| ChannelRows(c.clone()))
+            .collect();
         let rows: Vec<&dyn VoxelRows> = rows.iter().map(|r| r as &dyn VoxelRows).collect();
         let layout = BrickLayout::split(&occ, dims, 4, 4).unwrap();
         let mut rng = Rng::new(1, 2);

@@ -148,7 +148,11 @@ fn bricks_of(scene: &Scene, s: &RenderSettings, rank: usize, parts: usize) -> Ve
         if b.is_empty() {
             continue;
         }
-        let rows: Vec<ChannelRows> = v.channels().iter().map(|c| ChannelRows(c)).collect();
+        let rows: Vec<ChannelRows> = v
+            .channels()
+            .iter()
+            .map(|c| ChannelRows(c.clone()))
+            .collect();
         let rows: Vec<&dyn VoxelRows> = rows.iter().map(|r| r as &dyn VoxelRows).collect();
         let data = Arc::new(read_brick(&rows, &b, apron, v.spacing()).unwrap());
         let info = WholeVolume {

@@ -47,8 +47,8 @@ pub use gltf_scene::{LoadedScene, load_gltf_scene};
 pub use image_file::write_image;
 pub use png_file::{read_png, write_png};
 pub use raw::{
-    RawLayout, RawOptions, load_raw_channel, load_raw_volume, parse_raw_name, parse_scalar_type,
-    write_raw,
+    RawLayout, RawOptions, RawRows, load_raw_channel, load_raw_volume, parse_raw_name,
+    parse_scalar_type, write_raw,
 };
 pub use tf_file::{TfLoad, load_tf, parse_tf_json, tf_from_arg, tf_from_value, tf_to_json};
 pub use volume_file::{VolumeFile, load_volume_file};

@@ -1,0 +1,529 @@
+//! `--distribute` (SPEC section 9): one image from the ranks of `mpirun`. What is
+//! exchanged and why it is exact is `mdwt_integrator`'s (its `render::distributed`
+//! and `brick` modules); this module gets the inputs to every rank, each rank only
+//! the voxels of its bricks where the file format lets it (raw files are read by
+//! offset), and carries the messages over MPI (the `mpi` module, behind the `mpi`
+//! feature). `mdwt info --distribute bricks --ranks P` uses the same layout code
+//! without MPI.
+
+// Without MPI only `info`'s layout is reachable.
+#![cfg_attr(not(feature = "mpi"), allow(dead_code))]
+
+#[cfg(feature = "mpi")]
+mod mpi;
+
+use crate::CliError;
+use crate::args::{RenderArgs, ViewArgs, VolumeArgs};
+use crate::input;
+use glam::{Affine3A, UVec3, Vec3};
+use mdwt_core::{BakedTf, ScalarType, Scene, TransferFunction};
+use mdwt_integrator::brick::{
+    BrickLayout, ChannelRows, Occupancy, VoxelRows, WholeVolume, scan_slab, slab_cells,
+};
+use mdwt_io::volume_file::extension;
+use std::process::ExitCode;
+
+/// How the ranks share the render.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// Every rank holds the scene and renders a share of every pixel's samples.
+    Samples,
+    /// Every rank holds one brick of each volume.
+    Bricks,
+}
+
+impl Mode {
+    /// Parses `--distribute`.
+    pub fn parse(s: &str) -> Result<Self, CliError> {
+        match s {
+            "samples" => Ok(Self::Samples),
+            "bricks" => Ok(Self::Bricks),
+            other => Err(CliError(format!(
+                "--distribute: unknown mode `{other}` (accepted: samples, bricks)"
+            ))),
+        }
+    }
+}
+
+/// Whether this process was started by an MPI launcher (`mpirun`, `mpiexec`, `srun`
+/// with PMI/PMIx), so that `render` takes part in a distributed render even without
+/// `--distribute`. Always false without the `mpi` feature.
+pub fn launched_by_mpi() -> bool {
+    cfg!(feature = "mpi")
+        && [
+            "OMPI_COMM_WORLD_SIZE",
+            "PMI_SIZE",
+            "PMIX_RANK",
+            "MPI_LOCALNRANKS",
+        ]
+        .iter()
+        .any(|v| std::env::var_os(v).is_some())
+}
+
+/// `mdwt render` over MPI.
+pub fn run(a: RenderArgs) -> Result<ExitCode, CliError> {
+    let mode = match &a.distribute {
+        Some(m) => Mode::parse(m)?,
+        None => Mode::Samples,
+    };
+    #[cfg(feature = "mpi")]
+    {
+        mpi::run(a, mode)
+    }
+    #[cfg(not(feature = "mpi"))]
+    {
+        let _ = (a, mode);
+        Err(CliError(
+            "--distribute: this mdwt was built without MPI (build it with `cargo build \
+             --release -p mdwt-cli --features mpi` and run it under mpirun)"
+                .into(),
+        ))
+    }
+}
+
+/// One volume instance as bricks are cut from it: its channels as rows of voxels and
+/// what its bricks need of the whole.
+pub struct BrickSource {
+    /// Where it comes from, for messages.
+    pub label: String,
+    /// Its channels.
+    pub rows: Vec<Box<dyn VoxelRows>>,
+    /// Placement of the whole volume (its value ranges come from the scan).
+    pub whole: WholeVolume,
+    /// One TF per channel.
+    pub tfs: Vec<TransferFunction>,
+    /// Macrocell edge in voxels.
+    pub macrocell: u32,
+    /// Unit distance in force.
+    pub unit_distance: f32,
+}
+
+impl BrickSource {
+    /// Voxels per axis.
+    pub fn dims(&self) -> UVec3 {
+        self.whole.dims
+    }
+
+    /// Bytes of one voxel of every channel.
+    pub fn voxel_bytes(&self) -> u64 {
+        self.rows
+            .iter()
+            .map(|r| r.scalar_type().size() as u64)
+            .sum()
+    }
+
+    /// Bytes of the whole volume's voxels.
+    pub fn data_bytes(&self) -> u64 {
+        self.dims().as_u64vec3().element_product() * self.voxel_bytes()
+    }
+}
+
+/// A raw file as [`VoxelRows`], read by offset.
+struct RawChannel {
+    rows: mdwt_io::RawRows,
+    name: String,
+}
+
+impl VoxelRows for RawChannel {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn dims(&self) -> UVec3 {
+        self.rows.layout().dims
+    }
+    fn scalar_type(&self) -> ScalarType {
+        self.rows.layout().scalar_type
+    }
+    fn read_row(&self, x0: u32, y: u32, z: u32, out: &mut [u8]) -> Result<(), String> {
+        self.rows.read_row(x0, y, z, out).map_err(|e| e.to_string())
+    }
+}
+
+/// The input of a `bricks` render: the scene without its volumes (surfaces, lights,
+/// camera, settings) and the volumes as sources of bricks.
+pub struct BrickInput {
+    /// The scene; its instances are not rendered (the bricks replace them).
+    pub scene: Scene,
+    /// One source per volume instance.
+    pub sources: Vec<BrickSource>,
+    /// Where it comes from, for messages.
+    pub label: String,
+    /// Warnings from loading.
+    pub warnings: Vec<String>,
+    /// Whether every source is read by offset (each rank reads only its part).
+    pub by_offset: bool,
+}
+
+/// Opens the input of a `bricks` render. Raw volume files are opened without reading
+/// a voxel (each rank reads its slab for the layout, then its brick); scenes,
+/// manifests and the other formats are loaded whole, as far as their formats allow
+/// nothing else, and their bricks copied out (the whole volume is freed before the
+/// render starts).
+pub fn brick_input(volume: &VolumeArgs, view: &ViewArgs) -> Result<BrickInput, CliError> {
+    let files = input::volume_files(volume);
+    let described = volume
+        .scene
+        .as_ref()
+        .is_some_and(|p| input::is_gltf(p) || input::is_manifest(p));
+    if !described && !files.is_empty() && files.iter().all(|p| extension(p) == "raw") {
+        let mut scene = Scene::default();
+        crate::setup::apply_view(&mut scene, view)?;
+        let opts = input::raw_options(volume)?;
+        let rows = files
+            .iter()
+            .map(|p| mdwt_io::RawRows::open(p, &opts))
+            .collect::<Result<Vec<_>, _>>()?;
+        let dims = rows[0].layout().dims;
+        if let Some(r) = rows.iter().find(|r| r.layout().dims != dims) {
+            return Err(mdwt_io::IoError::ChannelDims {
+                path: r.path().to_path_buf(),
+                dims: r.layout().dims,
+                first: rows[0].path().to_path_buf(),
+                first_dims: dims,
+            }
+            .into());
+        }
+        let spacing = volume.spacing.map_or(Vec3::ONE, Vec3::from_array);
+        if !(spacing.is_finite() && spacing.min_element() > 0.0) {
+            return Err(CliError(format!("--spacing: {spacing} must be positive")));
+        }
+        if view.tf.len() > rows.len() {
+            return Err(CliError(format!(
+                "{}: more --tf than the {} channels of the --volume/--raw files",
+                view.tf[rows.len()],
+                rows.len()
+            )));
+        }
+        let mut warnings = Vec::new();
+        let mut tfs = vec![None; rows.len()];
+        for (slot, arg) in tfs.iter_mut().zip(&view.tf) {
+            let t = mdwt_io::tf_file::tf_from_arg(arg)?;
+            warnings.extend(t.warnings);
+            *slot = Some(t.tf);
+        }
+        let label = files
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ");
+        let source = BrickSource {
+            label: label.clone(),
+            rows: rows
+                .into_iter()
+                .map(|rows| {
+                    let name = rows.channel_name();
+                    Box::new(RawChannel { rows, name }) as Box<dyn VoxelRows>
+                })
+                .collect(),
+            whole: WholeVolume {
+                dims,
+                spacing,
+                transform: Affine3A::IDENTITY,
+                value_ranges: Vec::new(),
+            },
+            tfs: input::complete(&tfs),
+            macrocell: volume.macrocell.unwrap_or(crate::args::DEFAULT_MACROCELL),
+            unit_distance: view.unit_distance.unwrap_or(1.0),
+        };
+        return Ok(BrickInput {
+            scene,
+            sources: vec![source],
+            label,
+            warnings,
+            by_offset: true,
+        });
+    }
+    let mut input = crate::setup::scene(volume, view)?;
+    let sources = sources_of_scene(&input.scene, view.unit_distance);
+    input.scene.instances.clear();
+    Ok(BrickInput {
+        scene: input.scene,
+        sources,
+        label: input.label,
+        warnings: input.warnings,
+        by_offset: false,
+    })
+}
+
+/// The volume instances of a loaded scene as brick sources (their channels in memory).
+pub fn sources_of_scene(scene: &Scene, unit_distance: Option<f32>) -> Vec<BrickSource> {
+    scene
+        .instances
+        .iter()
+        .enumerate()
+        .map(|(i, inst)| {
+            let v = &inst.volume;
+            BrickSource {
+                label: format!("instance {i}"),
+                rows: v
+                    .channels()
+                    .iter()
+                    .map(|c| Box::new(ChannelRows(c.clone())) as Box<dyn VoxelRows>)
+                    .collect(),
+                whole: WholeVolume {
+                    dims: v.dims(),
+                    spacing: v.spacing(),
+                    transform: inst.transform,
+                    value_ranges: Vec::new(),
+                },
+                tfs: inst.transfer_functions.clone(),
+                macrocell: inst
+                    .macrocell_size
+                    .unwrap_or(crate::args::DEFAULT_MACROCELL),
+                unit_distance: inst.resolved_unit_distance(unit_distance, scene.unit_distance),
+            }
+        })
+        .collect()
+}
+
+/// The reductions the layout needs, over the ranks that scan a volume together
+/// ([`Alone`] for one process that scans it all).
+pub trait Reduce {
+    /// This rank.
+    fn rank(&self) -> usize;
+    /// Ranks scanning.
+    fn ranks(&self) -> usize;
+    /// Element-wise minimum over the ranks, in place.
+    fn min_f32(&self, v: &mut [f32]);
+    /// Element-wise minimum over the ranks, in place.
+    fn min_f64(&self, v: &mut [f64]);
+    /// Element-wise sum over the ranks, in place.
+    fn sum_u64(&self, v: &mut [u64]);
+    /// Whether `ok` holds on every rank.
+    fn all_ok(&self, ok: bool) -> bool {
+        let mut v = [u64::from(!ok)];
+        self.sum_u64(&mut v);
+        v[0] == 0
+    }
+}
+
+/// One process doing all the scanning.
+pub struct Alone;
+
+impl Reduce for Alone {
+    fn rank(&self) -> usize {
+        0
+    }
+    fn ranks(&self) -> usize {
+        1
+    }
+    fn min_f32(&self, _: &mut [f32]) {}
+    fn min_f64(&self, _: &mut [f64]) {}
+    fn sum_u64(&self, _: &mut [u64]) {}
+}
+
+/// What the scan of a whole volume gives every rank.
+pub struct Plan {
+    /// The bricks, one per process.
+    pub layout: BrickLayout,
+    /// Non-finite voxels per channel (for the warnings).
+    pub non_finite: Vec<u64>,
+    /// Bytes of macrocell ranges and majorants per macrocell.
+    pub accel_bytes_per_cell: u64,
+}
+
+/// Scans `source` together with the other ranks of `comm` (each its even share of
+/// the macrocell layers, streamed), completes its value ranges, and splits it into
+/// `parts` bricks balanced by the macrocells that hold medium under its TFs. Every
+/// rank gets the same plan, or the same failure: `Err(None)` where another rank failed
+/// (it has the message).
+pub fn plan(
+    source: &mut BrickSource,
+    comm: &impl Reduce,
+    parts: usize,
+) -> Result<Plan, Option<CliError>> {
+    let fail = |e: &dyn std::fmt::Display| CliError(format!("{}: {e}", source.label));
+    let rows: Vec<&dyn VoxelRows> = source.rows.iter().map(|r| r.as_ref()).collect();
+    let dims = source.whole.dims;
+    let m = source.macrocell.max(1);
+    let cd = UVec3::new(dims.x.div_ceil(m), dims.y.div_ceil(m), dims.z.div_ceil(m));
+    let nc = rows.len();
+    if source.tfs.len() != nc {
+        return Err(Some(CliError(format!(
+            "{}: {} transfer functions for {nc} channels",
+            source.label,
+            source.tfs.len()
+        ))));
+    }
+    let scan = scan_slab(&rows, m, slab_cells(cd.z, comm.rank(), comm.ranks()));
+    // Every rank takes part in the reductions below, or none does.
+    let scan = match (comm.all_ok(scan.is_ok()), scan) {
+        (true, Ok(scan)) => scan,
+        (_, Err(e)) => return Err(Some(fail(&e))),
+        (false, Ok(_)) => return Err(None),
+    };
+    let layer = (cd.x as usize) * (cd.y as usize);
+    let cells = layer * cd.z as usize;
+    // Every cell's range from the rank that scanned it: mins and negated maxes, so
+    // that one min-reduction assembles the grid.
+    let what = || format!("macrocell ranges of {cells} cells");
+    let flat = mdwt_core::memory::vec(what, (cells * nc * 2) as u64, f32::INFINITY);
+    let mut flat = match (comm.all_ok(flat.is_ok()), flat) {
+        (true, Ok(flat)) => flat,
+        (_, Err(e)) => return Err(Some(fail(&e))),
+        (false, Ok(_)) => return Err(None),
+    };
+    let base = scan.z_cells.start as usize * layer * nc;
+    for (i, r) in scan.ranges.iter().enumerate() {
+        flat[2 * (base + i)] = r[0];
+        flat[2 * (base + i) + 1] = -r[1];
+    }
+    comm.min_f32(&mut flat);
+    let mut vr: Vec<f64> = scan
+        .value_ranges
+        .iter()
+        .flat_map(|r| r.map_or([f64::INFINITY; 2], |r| [r.min, -r.max]))
+        .collect();
+    comm.min_f64(&mut vr);
+    let mut non_finite = scan.non_finite.clone();
+    comm.sum_u64(&mut non_finite);
+    source.whole.value_ranges = vr
+        .chunks_exact(2)
+        .map(|r| {
+            (r[0] <= -r[1]).then_some(mdwt_core::volume::ValueRange {
+                min: r[0],
+                max: -r[1],
+            })
+        })
+        .collect();
+    let ranges: Vec<[f32; 2]> = flat.chunks_exact(2).map(|p| [p[0], -p[1]]).collect();
+    drop(flat);
+    let baked: Vec<BakedTf> = source
+        .tfs
+        .iter()
+        .zip(&source.whole.value_ranges)
+        .map(|(tf, &r)| BakedTf::new(tf, r, source.unit_distance))
+        .collect();
+    let occupancy = Occupancy::new(cd, Occupancy::of_ranges(&ranges, &baked))
+        .ok_or_else(|| Some(fail(&"occupancy of the macrocell grid")))?;
+    let layout = BrickLayout::split(&occupancy, dims, m, parts).map_err(|e| Some(fail(&e)))?;
+    Ok(Plan {
+        layout,
+        non_finite,
+        // Ranges ([f32; 2] per channel) and majorants (one per channel, sum and max).
+        accel_bytes_per_cell: nc as u64 * 8 + (nc as u64 + 2) * 4,
+    })
+}
+
+/// `mdwt info --distribute bricks --ranks P`: the layout of every instance of the
+/// loaded `scene` over `ranks` processes and what each would hold, as text and JSON.
+pub fn info_layout(
+    scene: &Scene,
+    ranks: usize,
+    gradient_shading: bool,
+) -> Result<(String, serde_json::Value), CliError> {
+    use std::fmt::Write as _;
+    let apron = mdwt_integrator::brick::apron(gradient_shading);
+    let mut text = String::new();
+    let mut json = Vec::new();
+    let mut per_rank = vec![0u64; ranks];
+    for (i, mut source) in sources_of_scene(scene, None).into_iter().enumerate() {
+        let plan = plan(&mut source, &Alone, ranks)
+            .map_err(|e| e.unwrap_or_else(|| CliError("the layout failed".into())))?;
+        let dims = source.dims();
+        let total = dims.as_u64vec3().element_product();
+        let vb = source.voxel_bytes();
+        let whole_bytes = source.data_bytes();
+        let _ = writeln!(
+            text,
+            "bricks of instance {i} over {ranks} ranks ({} voxels, {} channel(s), {} of voxel data, macrocell {}, apron {apron}):",
+            dims_text(dims),
+            source.rows.len(),
+            bytes_text(whole_bytes),
+            source.macrocell
+        );
+        let occupied: u64 = plan.layout.bricks.iter().map(|b| b.occupied).sum();
+        let mut bricks = Vec::new();
+        for (r, b) in plan.layout.bricks.iter().enumerate() {
+            let held = if b.is_empty() {
+                0
+            } else {
+                b.data_voxels(dims, apron)
+            };
+            let bytes = held * vb + b.cells() * plan.accel_bytes_per_cell;
+            per_rank[r] += bytes;
+            let (lo, hi) = b.data_box(dims, apron);
+            if b.is_empty() {
+                let _ = writeln!(text, "  rank {r}: empty");
+            } else {
+                let _ = writeln!(
+                    text,
+                    "  rank {r}: voxels [{}, {}) ({:.1}% of the volume), held with apron [{}, {}); {} of {occupied} occupied macrocells; {} per rank",
+                    vec_text(b.voxels_lo),
+                    vec_text(b.voxels_hi),
+                    100.0 * b.voxels() as f64 / total as f64,
+                    vec_text(lo),
+                    vec_text(hi),
+                    b.occupied,
+                    bytes_text(bytes)
+                );
+            }
+            bricks.push(serde_json::json!({
+                "rank": r,
+                "cells_lo": b.cells_lo.to_array(),
+                "cells_hi": b.cells_hi.to_array(),
+                "voxels_lo": b.voxels_lo.to_array(),
+                "voxels_hi": b.voxels_hi.to_array(),
+                "held_lo": lo.to_array(),
+                "held_hi": hi.to_array(),
+                "voxels": b.voxels(),
+                "held_voxels": held,
+                "occupied_cells": b.occupied,
+                "bytes": bytes,
+            }));
+        }
+        json.push(serde_json::json!({
+            "instance": i,
+            "dims": dims.to_array(),
+            "macrocell": source.macrocell,
+            "apron": apron,
+            "data_bytes": whole_bytes,
+            "occupied_cells": occupied,
+            "bricks": bricks,
+        }));
+    }
+    let worst = per_rank.iter().copied().max().unwrap_or(0);
+    let _ = writeln!(
+        text,
+        "memory per rank (voxels with apron, macrocell ranges and majorants; plus the image's sums and the surfaces, replicated): at most {}",
+        bytes_text(worst)
+    );
+    Ok((
+        text,
+        serde_json::json!({
+            "ranks": ranks,
+            "instances": json,
+            "bytes_per_rank": per_rank,
+        }),
+    ))
+}
+
+fn dims_text(d: UVec3) -> String {
+    format!("{}x{}x{}", d.x, d.y, d.z)
+}
+
+fn vec_text(d: UVec3) -> String {
+    format!("{},{},{}", d.x, d.y, d.z)
+}
+
+/// Bytes in binary units.
+pub fn bytes_text(b: u64) -> String {
+    let b = b as f64;
+    if b >= (1u64 << 30) as f64 {
+        format!("{:.2} GiB", b / (1u64 << 30) as f64)
+    } else if b >= (1u64 << 20) as f64 {
+        format!("{:.1} MiB", b / (1u64 << 20) as f64)
+    } else if b >= 1024.0 {
+        format!("{:.1} KiB", b / 1024.0)
+    } else {
+        format!("{b} B")
+    }
+}
+
+/// This process's peak resident memory (`VmHWM`), where the system tells it.
+pub fn peak_rss_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
+}
