@@ -448,7 +448,7 @@ pub fn info_layout(
             } else {
                 let _ = writeln!(
                     text,
-                    "  rank {r}: voxels [{}, {}) ({:.1}% of the volume), held with apron [{}, {}); {} of {occupied} occupied macrocells; {} per rank",
+                    "  rank {r}: voxels [{}, {}) ({:.1}% of the volume), held with apron [{}, {}); {} of {occupied} occupied macrocells; holds {}",
                     vec_text(b.voxels_lo),
                     vec_text(b.voxels_hi),
                     100.0 * b.voxels() as f64 / total as f64,

@@ -183,6 +183,7 @@ struct RankReport {
     build_seconds: f64,
     render_seconds: f64,
     comm_seconds: f64,
+    pass_comm_seconds: f64,
     comm_bytes: f64,
     density_samples: f64,
     null_collisions: f64,
@@ -192,7 +193,7 @@ struct RankReport {
     held_bytes: f64,
 }
 
-const REPORT_FIELDS: usize = 11;
+const REPORT_FIELDS: usize = 12;
 
 impl RankReport {
     fn to_array(self) -> [f64; REPORT_FIELDS] {
@@ -208,6 +209,7 @@ impl RankReport {
             self.peak_rss_bytes,
             self.held_voxels,
             self.held_bytes,
+            self.pass_comm_seconds,
         ]
     }
 
@@ -225,6 +227,7 @@ impl RankReport {
             "peak_rss_bytes": a[8] as u64,
             "voxels_held": a[9] as u64,
             "volume_bytes_held": a[10] as u64,
+            "pass_comm_seconds": a[11],
         })
     }
 }
@@ -337,7 +340,7 @@ fn samples(a: &RenderArgs, comm: &Comm) -> Result<ExitCode, Stop> {
         progress::Mode::None
     };
     let mut progress = Progress::new(spp, mode);
-    let setup_bytes = comm.bytes.get();
+    let (setup_bytes, setup_seconds) = (comm.bytes.get(), comm.seconds.get());
     let start = Instant::now();
     let mut passes = 0u64;
     let mut signal = 0;
@@ -368,6 +371,7 @@ fn samples(a: &RenderArgs, comm: &Comm) -> Result<ExitCode, Stop> {
     progress.finish();
     let wall = start.elapsed().as_secs_f64();
     let pass_bytes = comm.bytes.get() - setup_bytes;
+    let pass_comm_seconds = comm.seconds.get() - setup_seconds;
     let reduce_start = (Instant::now(), comm.bytes.get());
     let mut sums = renderer.sums().clone();
     sum_sums(comm, &mut sums, true);
@@ -381,6 +385,7 @@ fn samples(a: &RenderArgs, comm: &Comm) -> Result<ExitCode, Stop> {
         build_seconds: stats.build_seconds,
         render_seconds: stats.render_seconds,
         comm_seconds: comm.seconds.get(),
+        pass_comm_seconds,
         comm_bytes: comm.bytes.get() as f64,
         density_samples: stats.density_samples as f64,
         null_collisions: stats.null_collisions as f64,
@@ -586,7 +591,7 @@ fn bricks(a: &RenderArgs, comm: &Comm) -> Result<ExitCode, Stop> {
         progress::Mode::None
     };
     let mut progress = Progress::new(spp, mode);
-    let setup_bytes = comm.bytes.get();
+    let (setup_bytes, setup_seconds) = (comm.bytes.get(), comm.seconds.get());
     let start = Instant::now();
     let mut passes = 0u64;
     let mut signal = 0;
@@ -615,6 +620,7 @@ fn bricks(a: &RenderArgs, comm: &Comm) -> Result<ExitCode, Stop> {
     progress.finish();
     let wall = start.elapsed().as_secs_f64();
     let pass_bytes = comm.bytes.get() - setup_bytes;
+    let pass_comm_seconds = comm.seconds.get() - setup_seconds;
     let reduce_start = (Instant::now(), comm.bytes.get());
     let mut sums = renderer.renderer().sums().clone();
     sum_sums(comm, &mut sums, false);
@@ -628,6 +634,7 @@ fn bricks(a: &RenderArgs, comm: &Comm) -> Result<ExitCode, Stop> {
         build_seconds: stats.build_seconds,
         render_seconds: stats.render_seconds,
         comm_seconds: comm.seconds.get(),
+        pass_comm_seconds,
         comm_bytes: comm.bytes.get() as f64,
         density_samples: stats.density_samples as f64,
         null_collisions: stats.null_collisions as f64,
@@ -649,12 +656,12 @@ fn bricks(a: &RenderArgs, comm: &Comm) -> Result<ExitCode, Stop> {
     if !a.quiet {
         for (k, rep) in reports.iter().enumerate() {
             eprintln!(
-                "rank {k}: {:.1}% of the voxels ({} with apron), peak memory {}, {:.2} s render, {:.2} s in reductions",
+                "rank {k}: {:.1}% of the voxels ({} with apron), peak memory {}, {:.2} s render, {:.2} s of it in reductions",
                 100.0 * rep[9] / whole_voxels.max(1) as f64,
                 bytes_text(rep[10] as u64),
                 bytes_text(rep[8] as u64),
                 rep[2],
-                rep[3]
+                rep[11]
             );
         }
     }
