@@ -275,7 +275,7 @@ fn sum_sums(comm: &Comm, sums: &mut PixelSums, counts: bool) {
     }
 }
 
-/// The control message after each pass: whether every rank is done, and the signal
+/// The control message between passes: whether every rank is done, and the signal
 /// (or time limit) that stops them all.
 struct Control {
     /// Samples per pixel done over all ranks (samples mode) or on rank 0 (bricks).
@@ -286,6 +286,8 @@ struct Control {
     signal: u64,
     /// Rank 0's time limit has passed.
     timed_out: bool,
+    /// The slowest rank's seconds per pass since the last control.
+    pass_seconds: f64,
 }
 
 fn control(
@@ -294,18 +296,28 @@ fn control(
     remaining: u32,
     signal: Option<i32>,
     timed_out: bool,
+    pass_seconds: f64,
 ) -> Control {
     let mut sums = [done as u64, remaining as u64];
     comm.all_reduce(&mut sums, SystemOperation::sum);
-    let mut maxes = [signal.map_or(0, |s| s as u64), u64::from(timed_out)];
+    let mut maxes = [
+        signal.map_or(0, |s| s as u64),
+        u64::from(timed_out),
+        (pass_seconds * 1e9) as u64,
+    ];
     comm.all_reduce(&mut maxes, SystemOperation::max);
     Control {
         done: sums[0],
         remaining: sums[1],
         signal: maxes[0],
         timed_out: maxes[1] > 0,
+        pass_seconds: maxes[2] as f64 * 1e-9,
     }
 }
+
+/// Seconds between control messages in `samples` mode: often enough for the time
+/// limit, progress and Ctrl-C, rarely enough that ranks seldom wait for each other.
+const CONTROL_SECONDS: f64 = 0.25;
 
 /// `--distribute samples`: every rank renders the whole scene's strided share of every
 /// pixel's samples; the sums are added on rank 0.
@@ -346,11 +358,19 @@ fn samples(a: &RenderArgs, comm: &Comm) -> Result<ExitCode, Stop> {
     let mut signal = 0;
     {
         let _watcher = interrupts.watch(renderer.abort_handle());
+        // Every rank meets the others after the same number of passes (`every`, from
+        // the slowest rank's pass time, the same on every rank), whether or not it had
+        // samples left: the time limit is kept to within about CONTROL_SECONDS.
+        let (mut every, mut since, mut since_start) = (1u64, 0u64, Instant::now());
         loop {
             if renderer.samples_done() < mine && interrupts.received().is_none() {
                 renderer.render_pass_of(set, 1);
             }
             passes += 1;
+            since += 1;
+            if since < every {
+                continue;
+            }
             let timed_out = rank == 0 && checked.limit.is_some_and(|l| start.elapsed() >= l);
             let c = control(
                 comm,
@@ -358,6 +378,7 @@ fn samples(a: &RenderArgs, comm: &Comm) -> Result<ExitCode, Stop> {
                 mine.saturating_sub(renderer.samples_done()),
                 interrupts.received(),
                 timed_out,
+                since_start.elapsed().as_secs_f64() / since as f64,
             );
             progress.update(c.done.min(u32::MAX as u64) as u32, start.elapsed());
             if c.signal > 0 {
@@ -366,6 +387,8 @@ fn samples(a: &RenderArgs, comm: &Comm) -> Result<ExitCode, Stop> {
             if c.remaining == 0 || c.signal > 0 || c.timed_out {
                 break;
             }
+            every = (CONTROL_SECONDS / c.pass_seconds.max(1e-6)).clamp(1.0, 1000.0) as u64;
+            (since, since_start) = (0, Instant::now());
         }
     }
     progress.finish();
@@ -610,6 +633,7 @@ fn bricks(a: &RenderArgs, comm: &Comm) -> Result<ExitCode, Stop> {
             0,
             interrupts.received(),
             timed_out,
+            0.0,
         );
         progress.update(done, start.elapsed());
         if c.signal > 0 || c.timed_out {
