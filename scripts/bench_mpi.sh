@@ -45,8 +45,8 @@ done
 python3 - "$out" <<'EOF'
 import json, sys
 out = sys.argv[1]
-print("| mode | P | s / spp (wall) | s / pass (wall) | s / pass in reductions (max rank) | bytes / pass / rank | final reduction (bytes / rank, s) | setup s (load + scan + bricks) | peak RSS per rank (max) | voxels held per rank (max) |")
-print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+print("| mode | P | s / spp (wall) | CPU s / spp (sum of ranks) | s / pass (wall) | s / pass in reductions (max rank) | bytes / pass / rank | final reduction (bytes / rank, s) | setup s (load + scan + bricks) | peak RSS per rank (max) | voxels held per rank (max) |")
+print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
 for mode in ("samples", "bricks"):
     for p in (1, 2, 4):
         s = json.load(open(f"{out}/{mode}-{p}.json"))
@@ -58,7 +58,8 @@ for mode in ("samples", "bricks"):
         total = s.get("volume_voxels") or max(x["voxels_held"] for x in r)
         load = max(x["load_seconds"] + x["build_seconds"] for x in r)
         per_spp = s["wall_render_seconds"] / max(s["spp"], 1)
-        print(f"| {mode} | {p} | {per_spp:.3f} | {s['seconds_per_pass']:.3f} | {comm:.3f} | "
+        cpu = sum(x["pass_cpu_seconds"] for x in r) / max(s["spp"], 1)
+        print(f"| {mode} | {p} | {per_spp:.3f} | {cpu:.3f} | {s['seconds_per_pass']:.3f} | {comm:.3f} | "
               f"{s['bytes_per_pass_per_rank']:,} | {s['final_reduce_bytes_per_rank']:,}, "
               f"{s['final_reduce_seconds']:.3f} | {load:.1f} | {rss:.0f} MiB | "
               f"{held:,} ({100 * held / total:.1f}%) |")

@@ -284,8 +284,6 @@ pub trait Reduce {
     /// Ranks scanning.
     fn ranks(&self) -> usize;
     /// Element-wise minimum over the ranks, in place.
-    fn min_f32(&self, v: &mut [f32]);
-    /// Element-wise minimum over the ranks, in place.
     fn min_f64(&self, v: &mut [f64]);
     /// Element-wise sum over the ranks, in place.
     fn sum_u64(&self, v: &mut [u64]);
@@ -307,7 +305,6 @@ impl Reduce for Alone {
     fn ranks(&self) -> usize {
         1
     }
-    fn min_f32(&self, _: &mut [f32]) {}
     fn min_f64(&self, _: &mut [f64]) {}
     fn sum_u64(&self, _: &mut [u64]) {}
 }
@@ -354,21 +351,9 @@ pub fn plan(
     };
     let layer = (cd.x as usize) * (cd.y as usize);
     let cells = layer * cd.z as usize;
-    // Every cell's range from the rank that scanned it: mins and negated maxes, so
-    // that one min-reduction assembles the grid.
-    let what = || format!("macrocell ranges of {cells} cells");
-    let flat = mdwt_core::memory::vec(what, (cells * nc * 2) as u64, f32::INFINITY);
-    let mut flat = match (comm.all_ok(flat.is_ok()), flat) {
-        (true, Ok(flat)) => flat,
-        (_, Err(e)) => return Err(Some(fail(&e))),
-        (false, Ok(_)) => return Err(None),
-    };
-    let base = scan.z_cells.start as usize * layer * nc;
-    for (i, r) in scan.ranges.iter().enumerate() {
-        flat[2 * (base + i)] = r[0];
-        flat[2 * (base + i) + 1] = -r[1];
-    }
-    comm.min_f32(&mut flat);
+    // The whole volume's value ranges (the TFs' default domains) first: with them
+    // every rank knows which of its slab's cells hold medium, and the grid's occupancy
+    // is assembled as bits (disjoint slabs, so a sum is an or).
     let mut vr: Vec<f64> = scan
         .value_ranges
         .iter()
@@ -386,16 +371,29 @@ pub fn plan(
             })
         })
         .collect();
-    let ranges: Vec<[f32; 2]> = flat.chunks_exact(2).map(|p| [p[0], -p[1]]).collect();
-    drop(flat);
     let baked: Vec<BakedTf> = source
         .tfs
         .iter()
         .zip(&source.whole.value_ranges)
         .map(|(tf, &r)| BakedTf::new(tf, r, source.unit_distance))
         .collect();
-    let occupancy = Occupancy::new(cd, Occupancy::of_ranges(&ranges, &baked))
-        .ok_or_else(|| Some(fail(&"occupancy of the macrocell grid")))?;
+    let mut bits = vec![0u64; cells.div_ceil(64)];
+    let base = scan.z_cells.start as usize * layer;
+    for (i, occupied) in Occupancy::of_ranges(&scan.ranges, &baked)
+        .into_iter()
+        .enumerate()
+    {
+        if occupied {
+            bits[(base + i) / 64] |= 1 << ((base + i) % 64);
+        }
+    }
+    drop(scan);
+    comm.sum_u64(&mut bits);
+    let cells: Vec<bool> = (0..cells)
+        .map(|c| bits[c / 64] >> (c % 64) & 1 == 1)
+        .collect();
+    let occupancy =
+        Occupancy::new(cd, cells).ok_or_else(|| Some(fail(&"occupancy of the macrocell grid")))?;
     let layout = BrickLayout::split(&occupancy, dims, m, parts).map_err(|e| Some(fail(&e)))?;
     Ok(Plan {
         layout,
@@ -526,4 +524,15 @@ pub fn peak_rss_bytes() -> Option<u64> {
     let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
     let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
     Some(kib * 1024)
+}
+
+/// CPU seconds this process has used so far, all threads (`utime + stime` of
+/// `/proc/self/stat`, in the kernel's 100 Hz ticks), where the system tells it.
+pub fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // The command name (field 2) may hold spaces; the fields after it are plain.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: u64 = f.get(11)?.parse::<u64>().ok()? + f.get(12)?.parse::<u64>().ok()?;
+    Some(ticks as f64 / 100.0)
 }

@@ -5,7 +5,7 @@
 //! agreement (a reduction of who failed) before the next collective, so one rank's bad
 //! file or full memory ends every rank with one `error:` line instead of a hang.
 
-use super::{BrickInput, Mode, Reduce, brick_input, bytes_text, peak_rss_bytes, plan};
+use super::{BrickInput, Mode, Reduce, brick_input, bytes_text, cpu_seconds, peak_rss_bytes, plan};
 use crate::CliError;
 use crate::args::RenderArgs;
 use crate::interrupt::Interrupts;
@@ -148,9 +148,6 @@ impl Reduce for Comm {
     fn ranks(&self) -> usize {
         self.ranks
     }
-    fn min_f32(&self, v: &mut [f32]) {
-        self.all_reduce(v, SystemOperation::min);
-    }
     fn min_f64(&self, v: &mut [f64]) {
         self.all_reduce(v, SystemOperation::min);
     }
@@ -184,6 +181,7 @@ struct RankReport {
     render_seconds: f64,
     comm_seconds: f64,
     pass_comm_seconds: f64,
+    pass_cpu_seconds: f64,
     comm_bytes: f64,
     density_samples: f64,
     null_collisions: f64,
@@ -193,7 +191,7 @@ struct RankReport {
     held_bytes: f64,
 }
 
-const REPORT_FIELDS: usize = 12;
+const REPORT_FIELDS: usize = 13;
 
 impl RankReport {
     fn to_array(self) -> [f64; REPORT_FIELDS] {
@@ -210,6 +208,7 @@ impl RankReport {
             self.held_voxels,
             self.held_bytes,
             self.pass_comm_seconds,
+            self.pass_cpu_seconds,
         ]
     }
 
@@ -228,6 +227,7 @@ impl RankReport {
             "voxels_held": a[9] as u64,
             "volume_bytes_held": a[10] as u64,
             "pass_comm_seconds": a[11],
+            "pass_cpu_seconds": a[12],
         })
     }
 }
@@ -353,6 +353,7 @@ fn samples(a: &RenderArgs, comm: &Comm) -> Result<ExitCode, Stop> {
     };
     let mut progress = Progress::new(spp, mode);
     let (setup_bytes, setup_seconds) = (comm.bytes.get(), comm.seconds.get());
+    let setup_cpu = cpu_seconds().unwrap_or(0.0);
     let start = Instant::now();
     let mut passes = 0u64;
     let mut signal = 0;
@@ -395,6 +396,7 @@ fn samples(a: &RenderArgs, comm: &Comm) -> Result<ExitCode, Stop> {
     let wall = start.elapsed().as_secs_f64();
     let pass_bytes = comm.bytes.get() - setup_bytes;
     let pass_comm_seconds = comm.seconds.get() - setup_seconds;
+    let pass_cpu_seconds = cpu_seconds().unwrap_or(0.0) - setup_cpu;
     let reduce_start = (Instant::now(), comm.bytes.get());
     let mut sums = renderer.sums().clone();
     sum_sums(comm, &mut sums, true);
@@ -409,6 +411,7 @@ fn samples(a: &RenderArgs, comm: &Comm) -> Result<ExitCode, Stop> {
         render_seconds: stats.render_seconds,
         comm_seconds: comm.seconds.get(),
         pass_comm_seconds,
+        pass_cpu_seconds,
         comm_bytes: comm.bytes.get() as f64,
         density_samples: stats.density_samples as f64,
         null_collisions: stats.null_collisions as f64,
@@ -615,6 +618,7 @@ fn bricks(a: &RenderArgs, comm: &Comm) -> Result<ExitCode, Stop> {
     };
     let mut progress = Progress::new(spp, mode);
     let (setup_bytes, setup_seconds) = (comm.bytes.get(), comm.seconds.get());
+    let setup_cpu = cpu_seconds().unwrap_or(0.0);
     let start = Instant::now();
     let mut passes = 0u64;
     let mut signal = 0;
@@ -645,6 +649,7 @@ fn bricks(a: &RenderArgs, comm: &Comm) -> Result<ExitCode, Stop> {
     let wall = start.elapsed().as_secs_f64();
     let pass_bytes = comm.bytes.get() - setup_bytes;
     let pass_comm_seconds = comm.seconds.get() - setup_seconds;
+    let pass_cpu_seconds = cpu_seconds().unwrap_or(0.0) - setup_cpu;
     let reduce_start = (Instant::now(), comm.bytes.get());
     let mut sums = renderer.renderer().sums().clone();
     sum_sums(comm, &mut sums, false);
@@ -659,6 +664,7 @@ fn bricks(a: &RenderArgs, comm: &Comm) -> Result<ExitCode, Stop> {
         render_seconds: stats.render_seconds,
         comm_seconds: comm.seconds.get(),
         pass_comm_seconds,
+        pass_cpu_seconds,
         comm_bytes: comm.bytes.get() as f64,
         density_samples: stats.density_samples as f64,
         null_collisions: stats.null_collisions as f64,
