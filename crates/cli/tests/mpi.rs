@@ -361,4 +361,31 @@ fn a_bad_input_ends_every_rank_with_one_error() {
             "{errors:?}"
         );
     }
+    // Bricks are tracked: a ray marcher is refused, once.
+    let mut args: Vec<String> = [
+        "--allow-run-as-root",
+        "--oversubscribe",
+        "-np",
+        "2",
+        BIN,
+        "render",
+        "--distribute",
+        "bricks",
+        "--method",
+        "rm-density",
+        "-o",
+        "x.png",
+    ]
+    .map(String::from)
+    .to_vec();
+    args.extend(inputs(d));
+    let _one = MPIRUN.lock().unwrap_or_else(|e| e.into_inner());
+    let run = Mdwt::new("mpirun", d).run(&args);
+    let errors: Vec<&str> = run
+        .stderr
+        .lines()
+        .filter(|l| l.starts_with("error:"))
+        .collect();
+    assert_eq!(errors.len(), 1, "{}", run.describe());
+    assert!(errors[0].contains("ray marcher"), "{errors:?}");
 }

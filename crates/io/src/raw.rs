@@ -405,6 +405,35 @@ mod tests {
     }
 
     #[test]
+    fn rows_are_read_by_offset() {
+        let dir = TempDir::new().unwrap();
+        for t in [ScalarType::U8, ScalarType::I16, ScalarType::F64] {
+            let data = sample_data(t, 5 * 3 * 4);
+            let path = dir.path().join(format!("v_5x3x4_{}.raw", t.name()));
+            write_raw(&path, &data).unwrap();
+            let rows = RawRows::open(&path, &RawOptions::default()).unwrap();
+            assert_eq!(rows.channel_name(), "v");
+            let bytes = data.to_le_bytes();
+            let size = t.size();
+            let mut out = vec![0u8; 3 * size];
+            rows.read_row(2, 1, 3, &mut out).unwrap();
+            let at = (2 + 5 * (1 + 3 * 3)) * size;
+            assert_eq!(out, bytes[at..at + 3 * size], "{t}");
+            // Past the row's end, or outside the grid: an error naming the file.
+            let e = rows.read_row(3, 1, 3, &mut out).unwrap_err().to_string();
+            assert!(e.contains("v_5x3x4"), "{e}");
+            assert!(rows.read_row(0, 0, 4, &mut out).is_err());
+        }
+        // A file whose length is not the layout's.
+        let path = dir.path().join("w_4x4x4_uint8.raw");
+        std::fs::write(&path, [0u8; 63]).unwrap();
+        assert!(matches!(
+            RawRows::open(&path, &RawOptions::default()),
+            Err(IoError::SizeMismatch { .. })
+        ));
+    }
+
+    #[test]
     fn every_type_round_trips() {
         let dir = TempDir::new().unwrap();
         for t in ScalarType::ALL {
