@@ -34,6 +34,10 @@ use std::sync::Arc;
 /// work may cost.
 pub const MEMORY_SLACK: f64 = 0.25;
 
+/// Bytes per read when whole rows are streamed (the layout's scan): few system calls,
+/// little memory per thread.
+const READ_BYTES: usize = 1 << 20;
+
 /// Voxels around a brick's core that sampling needs: one for trilinear interpolation,
 /// two when gradient shading takes central differences one voxel out.
 pub fn apron(gradient_shading: bool) -> u32 {
@@ -379,9 +383,10 @@ pub trait VoxelRows: Send + Sync {
     fn dims(&self) -> UVec3;
     /// The stored type.
     fn scalar_type(&self) -> ScalarType;
-    /// Fills `out` (a whole number of voxels) with the voxels of row `(y, z)` from
-    /// `x0` on, little-endian.
-    fn read_row(&self, x0: u32, y: u32, z: u32, out: &mut [u8]) -> Result<(), String>;
+    /// Fills `out` (a whole number of voxels) with the voxels from `(x0, y, z)` on in
+    /// the volume's order (x fastest, then y, then z: a run may go on into the rows
+    /// after), little-endian.
+    fn read_voxels(&self, x0: u32, y: u32, z: u32, out: &mut [u8]) -> Result<(), String>;
 }
 
 /// A channel in memory as [`VoxelRows`].
@@ -400,14 +405,14 @@ impl VoxelRows for ChannelRows {
         self.0.data().scalar_type()
     }
 
-    fn read_row(&self, x0: u32, y: u32, z: u32, out: &mut [u8]) -> Result<(), String> {
+    fn read_voxels(&self, x0: u32, y: u32, z: u32, out: &mut [u8]) -> Result<(), String> {
         let size = self.scalar_type().size();
         let start = x_index(x0, y, z, self.dims()) as usize;
         let row = self
             .0
             .data()
             .slice(start, out.len() / size)
-            .ok_or("row out of bounds")?;
+            .ok_or("voxels out of bounds")?;
         out.copy_from_slice(&row.to_le_bytes());
         Ok(())
     }
@@ -514,19 +519,28 @@ fn scan_layer(
 ) -> Result<LayerScan, BrickError> {
     let ty = ch.scalar_type();
     let float = matches!(ty, ScalarType::F32 | ScalarType::F64);
-    let mut bytes = vec![0u8; dims.x as usize * ty.size()];
+    let row_bytes = dims.x as usize * ty.size();
+    // Rows are read a block at a time (one read of about `READ_BYTES`), decoded one
+    // at a time.
+    let block_rows = (READ_BYTES / row_bytes).clamp(1, dims.y as usize);
+    let mut block = vec![0u8; block_rows * row_bytes];
     let mut values = Vec::with_capacity(dims.x as usize);
     let empty = [f32::INFINITY, f32::NEG_INFINITY];
     let mut cells = vec![empty; (cd.x * cd.y) as usize];
     let (mut lo, mut hi, mut bad) = (f64::INFINITY, f64::NEG_INFINITY, 0u64);
     let mut row_cells = vec![empty; cd.x as usize];
     for y in 0..dims.y {
-        ch.read_row(0, y, z, &mut bytes)
-            .map_err(|message| BrickError::Read {
-                source_name: ch.name().to_string(),
-                message,
-            })?;
-        decode(ty, &bytes, &mut values);
+        let in_block = y as usize % block_rows;
+        if in_block == 0 {
+            let rows = block_rows.min((dims.y - y) as usize);
+            ch.read_voxels(0, y, z, &mut block[..rows * row_bytes])
+                .map_err(|message| BrickError::Read {
+                    source_name: ch.name().to_string(),
+                    message,
+                })?;
+        }
+        let bytes = &block[in_block * row_bytes..(in_block + 1) * row_bytes];
+        decode(ty, bytes, &mut values);
         if owned {
             for &v in &values {
                 if float && !v.is_finite() {
@@ -652,10 +666,15 @@ pub fn read_brick(
             .par_chunks_mut(row * bdims.y as usize)
             .enumerate()
             .try_for_each(|(k, layer)| {
-                for (j, r) in layer.chunks_exact_mut(row).enumerate() {
-                    ch.read_row(lo.x, lo.y + j as u32, lo.z + k as u32, r)?;
+                if lo.x == 0 && hi.x == dims.x {
+                    // Whole rows: the layer's rows follow each other in the source.
+                    ch.read_voxels(0, lo.y, lo.z + k as u32, layer)
+                } else {
+                    for (j, r) in layer.chunks_exact_mut(row).enumerate() {
+                        ch.read_voxels(lo.x, lo.y + j as u32, lo.z + k as u32, r)?;
+                    }
+                    Ok(())
                 }
-                Ok(())
             })
             .map_err(|message: String| BrickError::Read {
                 source_name: ch.name().to_string(),

@@ -267,19 +267,20 @@ impl RawRows {
         channel_name(&self.path)
     }
 
-    /// Fills `out` (whole voxels, little-endian as stored) from voxel `(x0, y, z)` on,
-    /// within one row of x.
-    pub fn read_row(&self, x0: u32, y: u32, z: u32, out: &mut [u8]) -> Result<()> {
+    /// Fills `out` (whole voxels, little-endian as stored) with the voxels from
+    /// `(x0, y, z)` on in file order (x fastest; a run may go on into the next rows).
+    pub fn read_voxels(&self, x0: u32, y: u32, z: u32, out: &mut [u8]) -> Result<()> {
         let d = self.layout.dims;
         let size = self.layout.scalar_type.size();
-        let n = out.len() / size;
-        if out.len() % size != 0 || x0 as u64 + n as u64 > d.x as u64 || y >= d.y || z >= d.z {
+        let n = (out.len() / size) as u64;
+        let voxel = x0 as u64 + d.x as u64 * (y as u64 + d.y as u64 * z as u64);
+        let total = d.as_u64vec3().element_product();
+        if out.len() % size != 0 || x0 >= d.x || y >= d.y || z >= d.z || voxel + n > total {
             return Err(IoError::Invalid {
                 origin: self.path.display().to_string(),
-                problem: format!("row ({x0}.., {y}, {z}) of {n} voxels is outside the grid"),
+                problem: format!("{n} voxels from ({x0}, {y}, {z}) on pass the end of the grid"),
             });
         }
-        let voxel = x0 as u64 + d.x as u64 * (y as u64 + d.y as u64 * z as u64);
         read_at(&self.file, out, voxel * size as u64).map_err(|e| IoError::file(&self.path, e))
     }
 }
@@ -416,13 +417,18 @@ mod tests {
             let bytes = data.to_le_bytes();
             let size = t.size();
             let mut out = vec![0u8; 3 * size];
-            rows.read_row(2, 1, 3, &mut out).unwrap();
+            rows.read_voxels(2, 1, 3, &mut out).unwrap();
             let at = (2 + 5 * (1 + 3 * 3)) * size;
             assert_eq!(out, bytes[at..at + 3 * size], "{t}");
-            // Past the row's end, or outside the grid: an error naming the file.
-            let e = rows.read_row(3, 1, 3, &mut out).unwrap_err().to_string();
+            // A run into the next row.
+            let mut run = vec![0u8; 7 * size];
+            rows.read_voxels(4, 0, 1, &mut run).unwrap();
+            let at = (4 + 5 * 3) * size;
+            assert_eq!(run, bytes[at..at + 7 * size], "{t}");
+            // Past the grid's end, or outside it: an error naming the file.
+            let e = rows.read_voxels(3, 2, 3, &mut out).unwrap_err().to_string();
             assert!(e.contains("v_5x3x4"), "{e}");
-            assert!(rows.read_row(0, 0, 4, &mut out).is_err());
+            assert!(rows.read_voxels(0, 0, 4, &mut out).is_err());
         }
         // A file whose length is not the layout's.
         let path = dir.path().join("w_4x4x4_uint8.raw");

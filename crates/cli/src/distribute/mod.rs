@@ -134,8 +134,10 @@ impl VoxelRows for RawChannel {
     fn scalar_type(&self) -> ScalarType {
         self.rows.layout().scalar_type
     }
-    fn read_row(&self, x0: u32, y: u32, z: u32, out: &mut [u8]) -> Result<(), String> {
-        self.rows.read_row(x0, y, z, out).map_err(|e| e.to_string())
+    fn read_voxels(&self, x0: u32, y: u32, z: u32, out: &mut [u8]) -> Result<(), String> {
+        self.rows
+            .read_voxels(x0, y, z, out)
+            .map_err(|e| e.to_string())
     }
 }
 

@@ -32,15 +32,17 @@ const CALL_ELEMENTS: usize = 1 << 24;
 
 /// How a rank stops early.
 enum Stop {
-    /// This rank has the message to print.
+    /// Every rank stops at this agreement; this rank has the message to print.
     Error(CliError),
-    /// Another rank failed and prints why.
+    /// Every rank stops at this agreement; another rank prints why.
     Quiet,
+    /// This rank alone fails, after the last collective (rank 0 writing the outputs).
+    Alone(CliError),
 }
 
 impl From<CliError> for Stop {
     fn from(e: CliError) -> Self {
-        Stop::Error(e)
+        Stop::Alone(e)
     }
 }
 
@@ -165,11 +167,21 @@ pub fn run(a: RenderArgs, mode: Mode) -> Result<ExitCode, CliError> {
         Mode::Samples => samples(&a, &comm),
         Mode::Bricks => bricks(&a, &comm),
     };
-    // `universe` finalises MPI when dropped, after every rank's last collective.
+    // `universe` finalises MPI when dropped, after every rank's last collective. After
+    // an agreed failure the rank with the message prints it before any rank exits:
+    // `mpirun` ends the job as soon as one rank exits with an error.
     match result {
         Ok(code) => Ok(code),
-        Err(Stop::Error(e)) => Err(e),
-        Err(Stop::Quiet) => Ok(ExitCode::from(2)),
+        Err(Stop::Error(e)) => {
+            eprintln!("error: {}", e.0.replace('\n', " "));
+            comm.world.barrier();
+            Ok(ExitCode::from(2))
+        }
+        Err(Stop::Quiet) => {
+            comm.world.barrier();
+            Ok(ExitCode::from(2))
+        }
+        Err(Stop::Alone(e)) => Err(e),
     }
 }
 
@@ -449,7 +461,7 @@ fn samples(a: &RenderArgs, comm: &Comm) -> Result<ExitCode, Stop> {
 impl Comm {
     /// A failure on rank 0 after the last collective: reported, not agreed.
     fn agree_root<T>(&self, r: Result<T, CliError>) -> Result<T, Stop> {
-        r.map_err(Stop::Error)
+        r.map_err(Stop::Alone)
     }
 }
 
