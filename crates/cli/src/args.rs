@@ -25,6 +25,9 @@ pub enum Command {
     Info(InfoArgs),
     /// Run the experiments of BENCHMARKS.md.
     Bench(BenchArgs),
+    /// Open an interactive window that refines the picture progressively (press h
+    /// in it for the controls).
+    View(ViewerArgs),
 }
 
 /// The inputs that describe one volume on the command line.
@@ -57,7 +60,7 @@ pub struct VolumeArgs {
 }
 
 /// The macrocell size of volumes that set none and no `--macrocell` is given.
-pub const DEFAULT_MACROCELL: u32 = 8;
+pub const DEFAULT_MACROCELL: u32 = mdwt_setup::DEFAULT_MACROCELL;
 
 /// What to render and how to look at it: shared by `render` and `bench`.
 #[derive(Args, Debug, Clone)]
@@ -74,7 +77,7 @@ pub struct ViewArgs {
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
     pub height: Option<u32>,
     /// Samples per pixel.
-    #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..))]
+    #[arg(long, default_value_t = mdwt_setup::DEFAULT_SPP, value_parser = clap::value_parser!(u32).range(1..))]
     pub spp: u32,
     /// Camera: eye, target, up and vertical field of view in degrees.
     #[arg(long, value_name = "EX,EY,EZ,TX,TY,TZ,UX,UY,UZ,FOVY_DEG", value_parser = parse_camera, allow_hyphen_values = true)]
@@ -173,6 +176,26 @@ pub struct RenderArgs {
     pub distribute: Option<String>,
 }
 
+/// `mdwt view`: what `render` takes, but for the output files.
+#[derive(Args, Debug)]
+// The viewer keeps refining to far more samples than a still's default takes.
+#[command(mut_arg("spp", |a| a
+    .default_value("1024")
+    .help("Samples per pixel at which refinement pauses (until the view changes)")))]
+pub struct ViewerArgs {
+    #[command(flatten)]
+    pub volume: VolumeArgs,
+    #[command(flatten)]
+    pub view: ViewArgs,
+    /// Method at start (m cycles them): ndda, 1dda, 1dda-clocks, cumulative, blend-max, blend-mix, rm-density, rm-max, rm-mix.
+    #[arg(long, default_value = "1dda")]
+    pub method: String,
+    /// The time each progressive pass aims at, in milliseconds: the viewer takes as
+    /// many samples per pass as fit.
+    #[arg(long = "pass-ms", value_name = "MS", default_value_t = 30, value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    pub pass_ms: u32,
+}
+
 #[derive(Args, Debug)]
 pub struct BenchArgs {
     /// The experiment: methods (speed of every method), quality (error versus time,
@@ -234,7 +257,9 @@ where
                 ExitCode::SUCCESS
             }
             ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
-                eprintln!("error: missing command: render, info or bench (see `mdwt --help`)");
+                eprintln!(
+                    "error: missing command: render, view, info or bench (see `mdwt --help`)"
+                );
                 ExitCode::from(2)
             }
             _ => {

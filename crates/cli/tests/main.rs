@@ -18,3 +18,4 @@ mod lighting;
 mod mpi;
 mod render;
 mod robust;
+mod view;

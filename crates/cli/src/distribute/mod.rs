@@ -168,9 +168,11 @@ pub fn brick_input(volume: &VolumeArgs, view: &ViewArgs) -> Result<BrickInput, C
         .as_ref()
         .is_some_and(|p| input::is_gltf(p) || input::is_manifest(p));
     if !described && !files.is_empty() && files.iter().all(|p| extension(p) == "raw") {
+        let options = crate::setup::options(volume, view)?;
+        mdwt_setup::check_view(&options)?;
         let mut scene = Scene::default();
-        crate::setup::apply_view(&mut scene, view)?;
-        let opts = input::raw_options(volume)?;
+        mdwt_setup::apply_view(&mut scene, &options)?;
+        let opts = mdwt_setup::raw_options(&options);
         let rows = files
             .iter()
             .map(|p| mdwt_io::RawRows::open(p, &opts))
@@ -197,11 +199,17 @@ pub fn brick_input(volume: &VolumeArgs, view: &ViewArgs) -> Result<BrickInput, C
             )));
         }
         let mut warnings = Vec::new();
-        let mut tfs = vec![None; rows.len()];
-        for (slot, arg) in tfs.iter_mut().zip(&view.tf) {
-            let t = mdwt_io::tf_file::tf_from_arg(arg)?;
-            warnings.extend(t.warnings);
-            *slot = Some(t.tf);
+        let mut tfs = Vec::with_capacity(rows.len());
+        for i in 0..rows.len() {
+            tfs.push(match options.tfs.get(i) {
+                Some(spec) => {
+                    let t = mdwt_setup::resolve_tf(spec, i, options.naming)?;
+                    warnings.extend(t.warnings);
+                    t.tf
+                }
+                // Channels without a TF get the default colour map of their index.
+                None => mdwt_core::colormap::default_for_channel(i),
+            });
         }
         let label = files
             .iter()
@@ -223,7 +231,7 @@ pub fn brick_input(volume: &VolumeArgs, view: &ViewArgs) -> Result<BrickInput, C
                 transform: Affine3A::IDENTITY,
                 value_ranges: Vec::new(),
             },
-            tfs: input::complete(&tfs),
+            tfs,
             macrocell: volume.macrocell.unwrap_or(crate::args::DEFAULT_MACROCELL),
             unit_distance: view.unit_distance.unwrap_or(1.0),
         };

@@ -267,7 +267,7 @@ fn gather(comm: &Comm, report: RankReport) -> Vec<[f64; REPORT_FIELDS]> {
 fn settings_of(a: &RenderArgs) -> Result<(render_cmd::Checked, RenderSettings), CliError> {
     let checked = render_cmd::check(a)?;
     let mut settings = setup::settings(&a.volume, &a.view, checked.method)?;
-    settings.aovs = render_cmd::aovs(&a.aov)?;
+    settings.aovs = mdwt_setup::parse_aovs(&a.aov, mdwt_setup::Naming::Flags)?;
     Ok((checked, settings))
 }
 

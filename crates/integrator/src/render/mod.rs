@@ -8,6 +8,7 @@
 
 mod accumulate;
 mod distributed;
+mod preview;
 mod sample;
 mod setup;
 
