@@ -776,6 +776,7 @@ pub fn brick_medium(
         tfs,
         unit_distance,
         Arc::new(cells),
+        None,
         Some(region),
     )?)
 }
