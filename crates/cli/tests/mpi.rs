@@ -248,19 +248,21 @@ fn samples_mode_gives_the_single_process_image() {
 fn bricks_mode_agrees_with_one_process_and_splits_the_voxels() {
     let dir = temp_dir();
     let d = dir.path();
-    let spp = 256;
+    let spp = 512;
     // `inputs` writes the files the reference reads.
     render(d, 0, 1, 0, &["-o", "warmup.exr"]).assert_success();
-    // A reference of 4× the samples: its standard errors, scaled to `spp`, estimate
+    // A reference of 8× the samples: its standard errors, scaled to `spp`, estimate
     // the bricks render's own (whose first collisions have the single-process
-    // distribution) from enough hits even where they are rare. Where the reference saw
-    // no spread at all (every sample hit), one sample's worth (`1/spp`) stands in for
-    // the rare miss it did not see.
-    let (_, single) = reference(d, 4 * spp, 11);
+    // distribution) from enough hits even where they are rare. Where the reference
+    // saw little spread (nearly every sample hit), two samples' worth (`2/spp`) stands
+    // in for the rare misses: per-pixel z-scores of Poisson-rare events have heavy
+    // tails (a 256-spp version of this test failed on one alpha value, 7 misses where
+    // 2.9 were expected, while the 4096-spp images agree there to 0.0008).
+    let (_, single) = reference(d, 8 * spp, 11);
     let bricks_se: Vec<f64> = single
         .ses
         .iter()
-        .map(|s| (2.0 * s).max(1.0 / spp as f64))
+        .map(|s| (8f64.sqrt() * s).max(2.0 / spp as f64))
         .collect();
     for ranks in [2, 4] {
         let out = format!("bricks{ranks}.exr");
