@@ -43,6 +43,7 @@ use crate::settings::Blend;
 use crate::tracking::Counters;
 use glam::{Affine3A, Mat3A, Vec3};
 use mdwt_accel::{Dda, FineMajorants, MacrocellGrid, MajorantGrid};
+use mdwt_core::volume::ValueRange;
 use mdwt_core::{Aabb, BakedTf, Ray, Shading, TransferFunction, Volume};
 use std::sync::Arc;
 
@@ -88,6 +89,29 @@ pub struct VolumeMedium {
     /// Majorants of [`FINE_CELL`]-voxel cells for the collision pre-test, when they
     /// fit in [`FINE_BUDGET`] and are finer than the macrocells.
     fine: Option<FineMajorants>,
+    /// Where the macrocell grid starts in the volume's grid (0 but for a brick).
+    cells_origin: Vec3,
+    /// The box gradient samples are clamped to: the grid box, or for a brick the whole
+    /// volume's box in the brick's grid.
+    clamp_box: Aabb,
+    /// The finite value ranges the TFs' default domains come from: the channels' own,
+    /// or for a brick the whole volume's.
+    value_ranges: Vec<Option<ValueRange>>,
+}
+
+/// The part of a larger volume's grid a medium covers: a brick (see `crate::brick`),
+/// whose volume holds the core voxels and an apron around them. Voxel coordinates are
+/// the brick volume's own.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct GridRegion {
+    /// First core voxel: the first macrocell starts here (the apron lies below it).
+    pub core_lo: glam::UVec3,
+    /// One past the last core voxel. The medium exists in `[core_lo, core_hi)` only.
+    pub core_hi: glam::UVec3,
+    /// The whole volume's grid box in the brick's voxel coordinates.
+    pub whole: Aabb,
+    /// The whole volume's finite value range per channel.
+    pub value_ranges: Vec<Option<ValueRange>>,
 }
 
 impl VolumeMedium {
@@ -156,20 +180,65 @@ impl VolumeMedium {
         cells: Arc<MacrocellGrid>,
         fine_cells: Option<Arc<MacrocellGrid>>,
     ) -> Result<Self, MediumError> {
+        Self::in_region(
+            volume,
+            transform,
+            tfs,
+            unit_distance,
+            cells,
+            fine_cells,
+            None,
+        )
+    }
+
+    /// As [`VolumeMedium::with_shared_cells`], the medium restricted to `region` of
+    /// the volume's grid when given (a brick: `cells` then covers the region's core,
+    /// and there is no fine level).
+    pub(crate) fn in_region(
+        volume: Arc<Volume>,
+        transform: Affine3A,
+        tfs: &[TransferFunction],
+        unit_distance: f32,
+        cells: Arc<MacrocellGrid>,
+        fine_cells: Option<Arc<MacrocellGrid>>,
+        region: Option<GridRegion>,
+    ) -> Result<Self, MediumError> {
         check_channels(&volume, tfs)?;
-        check_cells(&volume, &cells)?;
-        if let Some(f) = &fine_cells {
-            check_cells(&volume, f)?;
-        }
+        let full = Aabb::new(Vec3::ZERO, volume.dims().as_vec3());
+        let (lo, hi, fine_cells) = match &region {
+            None => {
+                check_cells(&volume, &cells)?;
+                if let Some(f) = &fine_cells {
+                    check_cells(&volume, f)?;
+                }
+                (glam::UVec3::ZERO, volume.dims(), fine_cells)
+            }
+            Some(r) if r.core_lo.cmplt(r.core_hi).all() && r.core_hi.cmple(volume.dims()).all() => {
+                let (d, m) = (r.core_hi - r.core_lo, cells.size());
+                let expected = glam::UVec3::new(d.x.div_ceil(m), d.y.div_ceil(m), d.z.div_ceil(m));
+                if cells.num_channels() != volume.num_channels() || cells.cell_dims() != expected {
+                    return Err(MediumError::ForeignCells);
+                }
+                // The fine level is laid on the volume's own voxels; a brick's starts
+                // at its core, so a brick has none (a fine level only saves work).
+                (r.core_lo, r.core_hi, None)
+            }
+            Some(_) => return Err(MediumError::ForeignCells),
+        };
+        let value_ranges = match region.as_ref() {
+            Some(r) if r.value_ranges.len() == volume.num_channels() => r.value_ranges.clone(),
+            Some(_) => return Err(MediumError::ForeignCells),
+            None => volume.channels().iter().map(|c| c.range()).collect(),
+        };
         if !(unit_distance.is_finite() && unit_distance > 0.0) {
             return Err(MediumError::UnitDistance(unit_distance));
         }
         let grid_to_world = transform * Affine3A::from_scale(volume.spacing());
         let world_to_grid = grid_to_world.inverse();
-        let grid_box = Aabb::new(Vec3::ZERO, volume.dims().as_vec3());
+        let grid_box = Aabb::new(lo.as_vec3(), hi.as_vec3());
         let world_bounds = grid_box.transformed(&grid_to_world);
         check_placement(&transform, &grid_to_world, &world_to_grid, &world_bounds)?;
-        let baked = bake(&volume, tfs, unit_distance);
+        let baked = bake(&value_ranges, tfs, unit_distance);
         let majorants = MajorantGrid::build(&cells, &baked)?;
         check_density(&majorants, &volume)?;
         let fine = match fine_cells {
@@ -198,6 +267,9 @@ impl VolumeMedium {
             cells,
             majorants,
             fine,
+            cells_origin: lo.as_vec3(),
+            clamp_box: region.as_ref().map_or(full, |r| r.whole),
+            value_ranges,
         })
     }
 
@@ -206,7 +278,7 @@ impl VolumeMedium {
     /// (including a medium too dense to track) nothing changes.
     pub fn set_transfer_functions(&mut self, tfs: &[TransferFunction]) -> Result<(), MediumError> {
         check_channels(&self.volume, tfs)?;
-        let baked = bake(&self.volume, tfs, self.unit_distance);
+        let baked = bake(&self.value_ranges, tfs, self.unit_distance);
         let majorants = MajorantGrid::build(&self.cells, &baked)?;
         check_density(&majorants, &self.volume)?;
         if let Some(f) = &mut self.fine {
@@ -358,7 +430,9 @@ impl VolumeMedium {
     /// blended majorant of `blend` is zero there.
     #[inline]
     fn occupied(&self, q: Vec3, blend: Blend, scale: f32) -> Option<MediumPoint<'_>> {
-        let c = (q / self.cells.size() as f32).floor().as_ivec3();
+        let c = ((q - self.cells_origin) / self.cells.size() as f32)
+            .floor()
+            .as_ivec3();
         let c = c
             .clamp(glam::IVec3::ZERO, self.cells.cell_dims().as_ivec3() - 1)
             .as_uvec3();
@@ -404,12 +478,12 @@ impl VolumeMedium {
     /// a neighbour would leave the box.
     pub(crate) fn sigma_gradient(&self, n: usize, p: Vec3) -> Vec3 {
         let q = self.world_to_grid.transform_point3(p);
-        let hi = self.grid_box.max;
+        let (lo, hi) = (self.clamp_box.min, self.clamp_box.max);
         let mut g = Vec3::ZERO;
         for axis in 0..3 {
             let mut e = Vec3::ZERO;
             e[axis] = 1.0;
-            let (a, b) = ((q - e).max(Vec3::ZERO), (q + e).min(hi));
+            let (a, b) = ((q - e).max(lo), (q + e).min(hi));
             let h = b[axis] - a[axis];
             if h > 0.0 {
                 g[axis] = (self.sigma_at(n, b) - self.sigma_at(n, a)) / h;
@@ -549,10 +623,11 @@ fn occupied_box(majorants: &MajorantGrid, cells: &MacrocellGrid, grid_box: Aabb)
     let Some([lo, hi]) = majorants.occupied_cells() else {
         return Occupied::Nothing;
     };
-    let m = cells.size();
+    // The cells start at the grid box's corner (a brick's core, else 0).
+    let (m, o) = (cells.size(), grid_box.min);
     let b = Aabb::new(
-        (lo * m).as_vec3(),
-        ((hi + 1) * m).as_vec3().min(grid_box.max),
+        o + (lo * m).as_vec3(),
+        (o + ((hi + 1) * m).as_vec3()).min(grid_box.max),
     );
     if b.min == grid_box.min && b.max == grid_box.max {
         Occupied::All
@@ -561,12 +636,15 @@ fn occupied_box(majorants: &MajorantGrid, cells: &MacrocellGrid, grid_box: Aabb)
     }
 }
 
-fn bake(volume: &Volume, tfs: &[TransferFunction], unit_distance: f32) -> Vec<BakedTf> {
-    volume
-        .channels()
+fn bake(
+    ranges: &[Option<ValueRange>],
+    tfs: &[TransferFunction],
+    unit_distance: f32,
+) -> Vec<BakedTf> {
+    ranges
         .iter()
         .zip(tfs)
-        .map(|(c, tf)| BakedTf::new(tf, c.range(), unit_distance))
+        .map(|(&range, tf)| BakedTf::new(tf, range, unit_distance))
         .collect()
 }
 
@@ -603,7 +681,7 @@ impl<'a> MediumRay<'a> {
         let cells = &self.medium.cells;
         Segments {
             dda: Dda::new(
-                self.grid.origin,
+                self.grid.origin - self.medium.cells_origin,
                 self.grid.dir,
                 self.c0,
                 t_end.min(self.c1),
