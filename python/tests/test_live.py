@@ -77,7 +77,8 @@ def test_live_changes_give_what_a_fresh_render_gives():
 def test_the_gil_is_released_while_rendering():
     r = mdwt.Renderer(BRAIN_NII, width=256, spp=10_000, threads=1)
     ticks = 0
-    worker = threading.Thread(target=r.render_pass, args=(4,))
+    # Enough samples to take a good fraction of a second on a fast, idle machine.
+    worker = threading.Thread(target=r.render_pass, args=(32,))
     start = time.monotonic()
     worker.start()
     # Pure-Python work on this thread: it only runs while the render thread has let go
@@ -86,7 +87,7 @@ def test_the_gil_is_released_while_rendering():
         ticks += 1
     elapsed = time.monotonic() - start
     worker.join()
-    assert r.samples_done == 4
+    assert r.samples_done == 32
     assert elapsed > 0.05, "the render was too short to tell"
     # Holding the GIL would leave this thread one switch interval (5 ms) in every few;
     # released, it spins the whole time.

@@ -16,10 +16,25 @@ PROBE = textwrap.dedent("""
     a = np.zeros((n, n, n), np.uint8)
     a[n // 4 : 3 * n // 4, n // 4 : 3 * n // 4, n // 4 : 3 * n // 4] = 200   # every page touched below
     a += 1
-    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+
+    def peak_kib():
+        # Linux: VmHWM, reset below so that a transient peak before the renderer (the
+        # interpreter's start, numpy's) cannot hide the copy; elsewhere ru_maxrss.
+        try:
+            with open("/proc/self/status") as f:
+                return next(int(l.split()[1]) for l in f if l.startswith("VmHWM:"))
+        except (OSError, StopIteration):
+            return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")   # resets the peak to the current resident size
+    except OSError:
+        pass
+    before = peak_kib()
     r = mdwt.Renderer([a], width=32, spp=1, copy=copy, threads=1)
     r.render()
-    after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    after = peak_kib()
     print((after - before) * 1024, a.nbytes, r.channels[0]["borrowed"])
 """)
 
