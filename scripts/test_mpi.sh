@@ -31,6 +31,9 @@ if ((${#need[@]})); then
 fi
 mpirun --version | head -n 1
 
+# The feature's code is outside the workspace-wide clippy run of .ci/run: lint it here.
+cargo clippy --quiet -p mdwt-cli --features mpi --all-targets -- -D warnings
+
 # The test binary runs the `mdwt` built with the feature (CARGO_BIN_EXE_mdwt), in the
 # test profile (optimised) that `cargo test --workspace` already built the rest in.
 # One test at a time: the ranks of each `mpirun` share the cores.
