@@ -28,12 +28,11 @@
 use crate::decode::{ArraySink, Endian, Layout, Scale, SrcType};
 use crate::error::{IoError, Result};
 use crate::source::{InputFile, check_memory, decode_error, payload_bytes};
-use crate::volume_file::{FileChannel, Frame, Placement, VolumeFile, VolumeFormat};
+use crate::volume_file::{Frame, Placement, VolumeFile, VolumeFormat, array_channels};
 use glam::{Mat3, Quat, UVec3, Vec3};
-use mdwt_core::{Channel, ScalarType};
+use mdwt_core::ScalarType;
 use std::io::Read;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 
 /// Header length of NIfTI-1.
 const N1_LEN: usize = 348;
@@ -570,30 +569,7 @@ fn load_file(mut input: InputFile) -> Result<VolumeFile> {
         None if !src.is_native() => Some(src.name().to_string()),
         None => None,
     };
-    let channels = data
-        .into_iter()
-        .enumerate()
-        .map(|(c, d)| {
-            let label = if comps > 1 {
-                format!("{name}[{c}]")
-            } else {
-                name.clone()
-            };
-            Channel::new(label, dims, d)
-                .map(|ch| FileChannel {
-                    channel: Arc::new(ch),
-                    array: name.clone(),
-                    component: c as u32,
-                    components: comps as u32,
-                    stored_type: stored_type.clone(),
-                    placement: placement.clone(),
-                })
-                .map_err(|source| IoError::Volume {
-                    origin: path.display().to_string(),
-                    source,
-                })
-        })
-        .collect::<Result<Vec<_>>>()?;
+    let channels = array_channels(path, &name, dims, data, comps, stored_type, &placement)?;
     Ok(VolumeFile {
         path: path.to_path_buf(),
         format: if h.version == 1 {

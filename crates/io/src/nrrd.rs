@@ -23,12 +23,11 @@
 use crate::decode::{ArraySink, DecodeError, Endian, Layout, SrcType};
 use crate::error::{IoError, Result};
 use crate::source::{InputFile, check_memory, decode_error, payload_bytes};
-use crate::volume_file::{FileChannel, Frame, Placement, VolumeFile, VolumeFormat};
+use crate::volume_file::{Frame, Placement, VolumeFile, VolumeFormat, array_channels};
 use glam::{Mat3, UVec3, Vec3};
-use mdwt_core::{Channel, ScalarType};
+use mdwt_core::ScalarType;
 use std::collections::HashMap;
 use std::path::{Component, Path, PathBuf};
-use std::sync::Arc;
 
 /// Longest header read before giving up on finding its end.
 const MAX_HEADER: usize = 1 << 20;
@@ -607,30 +606,7 @@ fn load_file(mut input: InputFile) -> Result<VolumeFile> {
         .unwrap_or_default();
     let dims = UVec3::new(grid[0] as u32, grid[1] as u32, grid[2] as u32);
     let stored_type = (!src.is_native()).then(|| src.name().to_string());
-    let channels = data
-        .into_iter()
-        .enumerate()
-        .map(|(c, v)| {
-            let label = if comps > 1 {
-                format!("{name}[{c}]")
-            } else {
-                name.clone()
-            };
-            Channel::new(label, dims, v)
-                .map(|ch| FileChannel {
-                    channel: Arc::new(ch),
-                    array: name.clone(),
-                    component: c as u32,
-                    components: comps as u32,
-                    stored_type: stored_type.clone(),
-                    placement: placement.clone(),
-                })
-                .map_err(|source| IoError::Volume {
-                    origin: path.display().to_string(),
-                    source,
-                })
-        })
-        .collect::<Result<Vec<_>>>()?;
+    let channels = array_channels(path, &name, dims, data, comps, stored_type, &placement)?;
     let endian_text = if src.size() > 1 && enc_text != "ascii" {
         match endian {
             Endian::Little => ", little-endian",

@@ -16,12 +16,11 @@
 use crate::decode::{ArraySink, Endian, Layout, SrcType};
 use crate::error::{IoError, Result};
 use crate::source::{InputFile, check_memory, decode_error, payload_bytes};
-use crate::volume_file::{FileChannel, Placement, VolumeFile, VolumeFormat};
+use crate::volume_file::{Placement, VolumeFile, VolumeFormat, array_channels};
 use glam::{UVec3, Vec3};
-use mdwt_core::{Channel, ScalarType};
+use mdwt_core::ScalarType;
 use std::io::BufReader;
 use std::path::Path;
-use std::sync::Arc;
 use tiff::ColorType;
 use tiff::decoder::{Decoder, DecodingResult, Limits};
 use tiff::tags::Tag;
@@ -332,30 +331,7 @@ fn load_input(input: InputFile) -> Result<VolumeFile> {
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
     let dims = UVec3::new(first.width, first.height, slices as u32);
-    let channels = data
-        .into_iter()
-        .enumerate()
-        .map(|(c, v)| {
-            let label = if comps > 1 {
-                format!("{name}[{c}]")
-            } else {
-                name.clone()
-            };
-            Channel::new(label, dims, v)
-                .map(|ch| FileChannel {
-                    channel: Arc::new(ch),
-                    array: name.clone(),
-                    component: c as u32,
-                    components: comps as u32,
-                    stored_type: None,
-                    placement: placement.clone(),
-                })
-                .map_err(|source| IoError::Volume {
-                    origin: path.display().to_string(),
-                    source,
-                })
-        })
-        .collect::<Result<Vec<_>>>()?;
+    let channels = array_channels(path, &name, dims, data, comps, None, &placement)?;
     Ok(VolumeFile {
         path: path.to_path_buf(),
         format: VolumeFormat::Tiff,

@@ -34,7 +34,7 @@
 use crate::error::{IoError, Result};
 use crate::raw::{RawOptions, load_raw_channel};
 use glam::{Affine3A, Mat3, UVec3, Vec3};
-use mdwt_core::{Channel, Volume};
+use mdwt_core::{Channel, Volume, VoxelData};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -207,6 +207,43 @@ pub struct FileChannel {
     /// Where the channel's grid lies. (VTK point and cell data of one file lie on
     /// different grids.)
     pub placement: Placement,
+}
+
+/// The channels of one array of the file `path`: one per component of `data` (in
+/// component order, `components` of them), labelled `array` or `array[c]`, all on
+/// `placement`, each with the stored type `stored_type`.
+pub(crate) fn array_channels(
+    path: &Path,
+    array: &str,
+    dims: UVec3,
+    data: Vec<VoxelData>,
+    components: usize,
+    stored_type: Option<String>,
+    placement: &Placement,
+) -> Result<Vec<FileChannel>> {
+    data.into_iter()
+        .enumerate()
+        .map(|(c, v)| {
+            let label = if components > 1 {
+                format!("{array}[{c}]")
+            } else {
+                array.to_string()
+            };
+            Channel::new(label, dims, v)
+                .map(|ch| FileChannel {
+                    channel: Arc::new(ch),
+                    array: array.to_string(),
+                    component: c as u32,
+                    components: components as u32,
+                    stored_type: stored_type.clone(),
+                    placement: placement.clone(),
+                })
+                .map_err(|source| IoError::Volume {
+                    origin: path.display().to_string(),
+                    source,
+                })
+        })
+        .collect()
 }
 
 /// A loaded volume file.
