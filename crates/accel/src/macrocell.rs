@@ -1,9 +1,9 @@
 //! Per-macrocell value ranges of every channel of a volume.
 
 use glam::UVec3;
+use mdwt_core::Volume;
 use mdwt_core::memory::{self, OutOfMemory};
 use mdwt_core::volume::Voxel;
-use mdwt_core::{Volume, VoxelData};
 use rayon::prelude::*;
 
 /// Why a macrocell grid cannot be built.
@@ -80,7 +80,7 @@ impl MacrocellGrid {
                 .into_par_iter()
                 .map(|t| {
                     let (a, b) = (t * per_task, ((t + 1) * per_task).min(cell_dims.z));
-                    with_data!(ch.data(), v => slab_ranges(v, d, size, cell_dims, a, b))
+                    mdwt_core::with_voxel_slice!(ch.data(), v => slab_ranges(v, d, size, cell_dims, a, b))
                 })
                 .collect();
             for (t, part) in parts.iter().enumerate() {
@@ -212,23 +212,6 @@ impl MacrocellGrid {
         c.x + self.cell_dims.x * (c.y + self.cell_dims.y * c.z)
     }
 }
-
-/// Dispatches `$body` over the typed slice inside a [`VoxelData`].
-macro_rules! with_data {
-    ($data:expr, $v:ident => $body:expr) => {
-        match $data {
-            VoxelData::U8($v) => $body,
-            VoxelData::I8($v) => $body,
-            VoxelData::U16($v) => $body,
-            VoxelData::I16($v) => $body,
-            VoxelData::U32($v) => $body,
-            VoxelData::I32($v) => $body,
-            VoxelData::F32($v) => $body,
-            VoxelData::F64($v) => $body,
-        }
-    };
-}
-use with_data;
 
 /// A running finite min/max, written so that the compiler can keep it in registers
 /// and vectorise the loops over a row (no NaN-propagating `f32::min`).

@@ -111,18 +111,21 @@ pub enum VoxelData {
     F64(VoxelBuf<f64>),
 }
 
-/// Dispatches `$body` over the typed slice inside a [`VoxelData`].
-macro_rules! with_slice {
+/// Dispatches `$body` over the typed slice inside a [`VoxelData`]: `$v` is bound to
+/// the variant's buffer, so `$body` is compiled once per voxel type. For the crates
+/// above that scan voxels in their native type (macrocell ranges).
+#[macro_export]
+macro_rules! with_voxel_slice {
     ($data:expr, $v:ident => $body:expr) => {
         match $data {
-            VoxelData::U8($v) => $body,
-            VoxelData::I8($v) => $body,
-            VoxelData::U16($v) => $body,
-            VoxelData::I16($v) => $body,
-            VoxelData::U32($v) => $body,
-            VoxelData::I32($v) => $body,
-            VoxelData::F32($v) => $body,
-            VoxelData::F64($v) => $body,
+            $crate::VoxelData::U8($v) => $body,
+            $crate::VoxelData::I8($v) => $body,
+            $crate::VoxelData::U16($v) => $body,
+            $crate::VoxelData::I16($v) => $body,
+            $crate::VoxelData::U32($v) => $body,
+            $crate::VoxelData::I32($v) => $body,
+            $crate::VoxelData::F32($v) => $body,
+            $crate::VoxelData::F64($v) => $body,
         }
     };
 }
@@ -144,7 +147,7 @@ impl VoxelData {
 
     /// Number of voxels.
     pub fn len(&self) -> usize {
-        with_slice!(self, v => v.len())
+        with_voxel_slice!(self, v => v.len())
     }
 
     /// Whether there are no voxels.
@@ -159,7 +162,7 @@ impl VoxelData {
 
     /// Value of voxel `index` as `f64`.
     pub fn get(&self, index: usize) -> f64 {
-        with_slice!(self, v => v[index].to_f64())
+        with_voxel_slice!(self, v => v[index].to_f64())
     }
 
     /// `count` values of type `ty` in native byte order, `offset` bytes into `owner`'s
@@ -193,7 +196,7 @@ impl VoxelData {
     /// The `count` values from value `start` on, sharing this data's owner (no copy);
     /// `None` when they do not fit.
     pub fn slice(&self, start: usize, count: usize) -> Option<Self> {
-        with_slice!(self, v => v.slice(start, count).map(Voxel::wrap))
+        with_voxel_slice!(self, v => v.slice(start, count).map(Voxel::wrap))
     }
 
     /// The values as little-endian bytes, as raw files store them: borrowed on
@@ -204,7 +207,7 @@ impl VoxelData {
             // so their memory is `size_of_val(v)` initialised bytes.
             unsafe { std::slice::from_raw_parts(v.as_ptr().cast::<u8>(), std::mem::size_of_val(v)) }
         }
-        let native = with_slice!(self, v => bytes(v));
+        let native = with_voxel_slice!(self, v => bytes(v));
         if cfg!(target_endian = "little") {
             return std::borrow::Cow::Borrowed(native);
         }
@@ -343,7 +346,7 @@ impl Channel {
                 got: data.len(),
             });
         }
-        let (range, non_finite) = with_slice!(&data, v => scan(v));
+        let (range, non_finite) = with_voxel_slice!(&data, v => scan(v));
         Ok(Self {
             name: name.into(),
             dims,
@@ -389,7 +392,7 @@ impl Channel {
     /// to the grid), as the `f32` values sampling sees; `None` when none is finite.
     pub fn block_range(&self, lo: UVec3, hi: UVec3) -> Option<(f32, f32)> {
         let hi = hi.min(self.dims - 1);
-        with_slice!(&self.data, v => block_range(v, self.dims, lo, hi))
+        with_voxel_slice!(&self.data, v => block_range(v, self.dims, lo, hi))
     }
 
     /// The field at a point `q` in *voxel units* (`q = p / spacing`, so the box is
@@ -398,7 +401,7 @@ impl Channel {
     /// result non-finite, which transfer functions map to no medium.
     #[inline]
     pub fn sample(&self, q: Vec3) -> f32 {
-        with_slice!(&self.data, v => trilinear(v, self.dims, q))
+        with_voxel_slice!(&self.data, v => trilinear(v, self.dims, q))
     }
 }
 
