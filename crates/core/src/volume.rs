@@ -405,9 +405,34 @@ impl Channel {
     }
 }
 
-/// The finite range and non-finite count of `v`, with the vector instructions the CPU
-/// has (AVX2 where available: the lane-wise loop below is 4 to 8 times shorter).
+/// The finite range and non-finite count of `v`, in parallel over rayon's threads for
+/// large channels: the scan is a memory-bound pass (and, for a mapped file, the pass
+/// that pages it in), the one serial part of loading a large volume.
 fn scan<T: Voxel + PartialOrd>(v: &[T]) -> (Option<ValueRange>, u64) {
+    use rayon::prelude::*;
+    // Large enough that a chunk's start-up cost vanishes, small enough to balance.
+    const CHUNK: usize = 1 << 20;
+    if v.len() <= CHUNK {
+        return scan_chunk(v);
+    }
+    v.par_chunks(CHUNK).map(scan_chunk).reduce(
+        || (None, 0),
+        |(a, na), (b, nb)| {
+            let range = match (a, b) {
+                (Some(a), Some(b)) => Some(ValueRange {
+                    min: a.min.min(b.min),
+                    max: a.max.max(b.max),
+                }),
+                (a, b) => a.or(b),
+            };
+            (range, na + nb)
+        },
+    )
+}
+
+/// [`scan`] of one chunk, with the vector instructions the CPU has (AVX2 where
+/// available: the lane-wise loop below is 4 to 8 times shorter).
+fn scan_chunk<T: Voxel + PartialOrd>(v: &[T]) -> (Option<ValueRange>, u64) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         #[target_feature(enable = "avx2")]
@@ -648,6 +673,25 @@ mod tests {
             });
             assert_eq!(scan(&v), (expect, (n - finite.len()) as u64), "n = {n}");
         }
+    }
+
+    /// The parallel scan of a large channel: a chunk of nothing but NaN, the extremes
+    /// in later chunks, non-finite voxels counted across chunk boundaries.
+    #[test]
+    fn parallel_range_scan_merges_its_chunks() {
+        let n = (1 << 20) * 3 + 12345;
+        let mut v = vec![0.5f32; n];
+        v[..1 << 20].fill(f32::NAN);
+        v[(1 << 20) - 1 + 2] = f32::INFINITY;
+        v[n - 1] = -3.0;
+        v[2 << 20] = 7.0;
+        v[(2 << 20) - 1] = f32::NEG_INFINITY;
+        let expect = ValueRange {
+            min: -3.0,
+            max: 7.0,
+        };
+        assert_eq!(scan(&v), (Some(expect), (1 << 20) + 2));
+        assert_eq!(scan(&vec![f32::NAN; n]), (None, n as u64));
     }
 
     #[test]
