@@ -403,6 +403,42 @@ impl Channel {
     pub fn sample(&self, q: Vec3) -> f32 {
         with_voxel_slice!(&self.data, v => trilinear(v, self.dims, q))
     }
+
+    /// Asks the CPU to start loading the cache lines that [`Channel::sample`] at `q`
+    /// will read, and returns at once. A tracker calls it for its next tentative
+    /// collision before it evaluates the current one, so that two fetches from memory
+    /// overlap instead of following each other; it changes no result.
+    #[inline(always)]
+    pub fn prefetch(&self, q: Vec3) {
+        with_voxel_slice!(&self.data, v => prefetch_stencil(v, self.dims, q))
+    }
+}
+
+/// The four rows (`y`, `y + 1` at `z` and `z + 1`) of the stencil of [`trilinear`] at
+/// `q`, prefetched. A row's two voxels almost always share a cache line.
+#[inline(always)]
+fn prefetch_stencil<T: Voxel>(v: &[T], dims: UVec3, q: Vec3) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        let max = (dims - 1).as_vec3();
+        // The clamp also maps NaN to 0, so every index is inside the grid.
+        let i0 = (q - 0.5).clamp(Vec3::ZERO, max).as_uvec3().min(dims - 1);
+        let (nx, nxy) = (dims.x as usize, dims.x as usize * dims.y as usize);
+        let base = i0.x as usize + i0.y as usize * nx + i0.z as usize * nxy;
+        let dy = if i0.y + 1 < dims.y { nx } else { 0 };
+        let dz = if i0.z + 1 < dims.z { nxy } else { 0 };
+        let p = v.as_ptr();
+        for i in [base, base + dy, base + dz, base + dy + dz] {
+            // SAFETY: a prefetch is a hint that never faults nor reads into the
+            // program; the address is in `v` (every index is at most the stencil's
+            // last voxel, which `trilinear` shows is in bounds) and `wrapping_add`
+            // keeps even a wrong one from being undefined behaviour.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(i).cast::<i8>()) };
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (v, dims, q);
 }
 
 /// The finite range and non-finite count of `v`, in parallel over rayon's threads for
@@ -702,6 +738,22 @@ mod tests {
         assert!(Volume::new(UVec3::splat(3), Vec3::new(1.0, 0.0, 1.0), vec![c]).is_err());
         assert!(voxel_count(UVec3::new(u32::MAX, u32::MAX, u32::MAX)).is_err());
         assert!(voxel_count(UVec3::new(0, 1, 1)).is_err());
+    }
+
+    /// Prefetching any point, however absurd, touches nothing and changes nothing.
+    #[test]
+    fn prefetch_takes_any_point() {
+        let c = Channel::new("x", UVec3::new(1, 1, 2), VoxelData::from(vec![0u8, 100])).unwrap();
+        for q in [
+            Vec3::splat(f32::NAN),
+            Vec3::splat(f32::INFINITY),
+            Vec3::splat(f32::NEG_INFINITY),
+            Vec3::new(-1e30, 3e38, 0.5),
+            Vec3::new(0.3, 0.9, 1.0),
+        ] {
+            c.prefetch(q);
+        }
+        assert_eq!(c.sample(Vec3::new(0.3, 0.9, 1.0)), 50.0);
     }
 
     #[test]

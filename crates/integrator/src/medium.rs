@@ -91,6 +91,11 @@ pub struct VolumeMedium {
     fine: Option<FineMajorants>,
     /// Where the macrocell grid starts in the volume's grid (0 but for a brick).
     cells_origin: Vec3,
+    /// Whether trackers prefetch the voxels of their next tentative collision: only
+    /// for voxels that cannot stay in the caches, where the fetch is a wait on
+    /// memory (on a volume that fits, the prefetch's own cost was measured to exceed
+    /// its gain).
+    prefetch: bool,
     /// The box gradient samples are clamped to: the grid box, or for a brick the whole
     /// volume's box in the brick's grid.
     clamp_box: Aabb,
@@ -245,6 +250,7 @@ impl VolumeMedium {
             Some(f) => Some(FineMajorants::from_cells(f, &baked)?),
             None => None,
         };
+        let prefetch = voxel_bytes(&volume) > PREFETCH_ABOVE;
         let m = grid_to_world.matrix3;
         let min_world_spacing = m
             .x_axis
@@ -268,9 +274,17 @@ impl VolumeMedium {
             majorants,
             fine,
             cells_origin: lo.as_vec3(),
+            prefetch,
             clamp_box: region.as_ref().map_or(full, |r| r.whole),
             value_ranges,
         })
+    }
+
+    /// Turns the trackers' prefetching on or off whatever the volume's size (tests:
+    /// the small volumes they build would never prefetch).
+    #[cfg(test)]
+    pub(crate) fn set_prefetch(&mut self, on: bool) {
+        self.prefetch = on;
     }
 
     /// Replaces the transfer functions (one valid TF per channel) and recomputes the
@@ -495,6 +509,19 @@ impl VolumeMedium {
 }
 
 /// Ranges built for `volume`: as many channels, and the cell count of their size.
+/// Voxel bytes above which trackers prefetch: about the last-level cache of a
+/// desktop or server CPU (32 MiB on the machine of BENCHMARKS.md).
+const PREFETCH_ABOVE: u64 = 32 << 20;
+
+/// Bytes of every channel's voxels.
+fn voxel_bytes(volume: &Volume) -> u64 {
+    volume
+        .channels()
+        .iter()
+        .map(|c| c.data().len() as u64 * c.data().scalar_type().size() as u64)
+        .sum()
+}
+
 fn check_cells(volume: &Volume, cells: &MacrocellGrid) -> Result<(), MediumError> {
     let (d, m) = (volume.dims(), cells.size());
     let expected = glam::UVec3::new(d.x.div_ceil(m), d.y.div_ceil(m), d.z.div_ceil(m));
@@ -736,6 +763,28 @@ impl<'a> MediumRay<'a> {
         }
         counters.density_samples += 1;
         self.medium.sigma_at(n, q) * self.scale > threshold
+    }
+
+    /// Starts loading the voxels of channel `n` at `t` (see [`Channel::prefetch`]):
+    /// a tracker's next tentative collision, while it evaluates the current one.
+    ///
+    /// [`Channel::prefetch`]: mdwt_core::Channel::prefetch
+    #[inline(always)]
+    pub fn prefetch(&self, n: usize, t: f32) {
+        if self.medium.prefetch {
+            self.medium.volume.channels()[n].prefetch(self.grid.at(t));
+        }
+    }
+
+    /// [`MediumRay::prefetch`] of every channel (for a blended or summed evaluation).
+    #[inline(always)]
+    pub fn prefetch_all(&self, t: f32) {
+        if self.medium.prefetch {
+            let q = self.grid.at(t);
+            for c in self.medium.volume.channels() {
+                c.prefetch(q);
+            }
+        }
     }
 
     /// Whether the blended extinction of every channel at `t` exceeds `threshold`, as

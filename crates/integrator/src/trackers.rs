@@ -86,7 +86,8 @@ fn channel_hit(ray: &MediumRay<'_>, n: usize, t: f32) -> Hit {
 
 /// Tentative collision with channel `n` at `t` under its majorant `m`: real with
 /// probability `σ/m`, the density evaluated only where the medium's fine majorant
-/// cannot settle it.
+/// cannot settle it. The trackers first prefetch the voxels of the following
+/// tentative collision, so that its fetch overlaps this one.
 #[inline(always)]
 fn test_channel(
     ray: &MediumRay<'_>,
@@ -113,9 +114,14 @@ fn ndda(ray: &MediumRay<'_>, rng: &mut Rng, counters: &mut Counters) -> Option<H
     let mut best = None;
     let mut t_far = ray.t1;
     for n in 0..ray.num_channels() {
-        let found = sample_t_maj(ray.segments(ray.one_channel(n), t_far), rng, |t, m, rng| {
-            test_channel(ray, n, t, m, rng, counters)
-        });
+        let found = sample_t_maj(
+            ray.segments(ray.one_channel(n), t_far),
+            rng,
+            |t, next, m, rng| {
+                ray.prefetch(n, next);
+                test_channel(ray, n, t, m, rng, counters)
+            },
+        );
         if let Some(t) = found {
             t_far = t;
             best = Some(n);
@@ -139,7 +145,8 @@ fn one_dda(ray: &MediumRay<'_>, rng: &mut Rng, counters: &mut Counters) -> Optio
         let mut hit = None;
         for (k, tau) in tau[..n].iter_mut().enumerate() {
             let m = maj.get(k);
-            let found = track_segment(tau, seg.t0, t_near, m, rng, |t, rng| {
+            let found = track_segment(tau, seg.t0, t_near, m, rng, |t, next, rng| {
+                ray.prefetch(k, next);
                 test_channel(ray, k, t, m, rng, counters)
             });
             if let Some(t) = found {
@@ -175,7 +182,8 @@ fn one_dda_n<const N: usize>(
         let mut hit = None;
         for (k, tau) in tau.iter_mut().enumerate() {
             let m = maj[k];
-            let found = track_segment(tau, seg.t0, t_near, m, rng, |t, rng| {
+            let found = track_segment(tau, seg.t0, t_near, m, rng, |t, next, rng| {
+                ray.prefetch(k, next);
                 test_channel(ray, k, t, m, rng, counters)
             });
             if let Some(t) = found {
@@ -243,21 +251,26 @@ fn one_dda_clocks(ray: &MediumRay<'_>, rng: &mut Rng, counters: &mut Counters) -
 fn cumulative(ray: &MediumRay<'_>, rng: &mut Rng, counters: &mut Counters) -> Option<Hit> {
     let n = ray.num_channels();
     let mut hit = 0;
-    let found = sample_t_maj(ray.segments(ray.summed(), ray.t1), rng, |t, m, rng| {
-        let point = ray.at(t);
-        let mut threshold = rng.next_f32() * m;
-        for k in 0..n {
-            counters.density_samples += 1;
-            let s = point.sigma(k);
-            if s > threshold {
-                hit = k;
-                return Event::Stop;
+    let found = sample_t_maj(
+        ray.segments(ray.summed(), ray.t1),
+        rng,
+        |t, next, m, rng| {
+            ray.prefetch_all(next);
+            let point = ray.at(t);
+            let mut threshold = rng.next_f32() * m;
+            for k in 0..n {
+                counters.density_samples += 1;
+                let s = point.sigma(k);
+                if s > threshold {
+                    hit = k;
+                    return Event::Stop;
+                }
+                threshold -= s;
             }
-            threshold -= s;
-        }
-        counters.null_collisions += 1;
-        Event::Null
-    });
+            counters.null_collisions += 1;
+            Event::Null
+        },
+    );
     found.map(|t| channel_hit(ray, hit, t))
 }
 
@@ -269,10 +282,11 @@ fn blend(ray: &MediumRay<'_>, rng: &mut Rng, counters: &mut Counters, mix: bool)
     let mut sigma = [0.0f32; MAX_CHANNELS];
     let mut densest = 0;
     let which = if mix { Blend::Mix } else { Blend::Max };
-    let found = sample_t_maj(ray.segments(ray.maxed(), ray.t1), rng, |t, m, rng| {
+    let found = sample_t_maj(ray.segments(ray.maxed(), ray.t1), rng, |t, next, m, rng| {
         // The null-collision test, the threshold `ξ·m` drawn first (see `is_real`):
         // the fine majorant settles most null collisions without a fetch.
         let threshold = rng.next_f32() * m;
+        ray.prefetch_all(next);
         if !ray.fine_rules_out(which, t, threshold) {
             let point = ray.at(t);
             let mut max = 0.0f32;
@@ -315,9 +329,80 @@ fn blend(ray: &MediumRay<'_>, rng: &mut Rng, counters: &mut Counters, mix: bool)
 mod tests {
     use super::*;
     use crate::medium::VolumeMedium;
+    use crate::settings::ShadowEstimator;
     use glam::{Affine3A, UVec3};
     use mdwt_core::{Channel, Ray, TransferFunction, Volume, VoxelData};
     use std::sync::Arc;
+
+    /// Prefetching is a hint to the CPU: with it on, every tracker and shadow
+    /// estimator gives the same hits, transmittances, counts and random numbers left.
+    #[test]
+    fn prefetching_changes_no_result() {
+        use crate::transmittance;
+        let d = UVec3::new(19, 23, 11);
+        let n = (d.x * d.y * d.z) as usize;
+        let mut rng = Rng::new(5, 5);
+        let chans = (0..3)
+            .map(|_| {
+                let v: Vec<f32> = (0..n).map(|_| rng.next_f32()).collect();
+                Arc::new(Channel::new("c", d, VoxelData::from(v)).unwrap())
+            })
+            .collect();
+        let volume = Arc::new(Volume::new(d, glam::Vec3::ONE, chans).unwrap());
+        let tf = TransferFunction::new(vec![[0.0, 1.0, 0.5, 0.2]], vec![[0.0, 0.0], [1.0, 0.4]])
+            .with_domain(0.0, 1.0);
+        let mut plain = VolumeMedium::new(
+            volume,
+            Affine3A::IDENTITY,
+            &[tf.clone(), tf.clone(), tf],
+            1.0,
+            4,
+        )
+        .unwrap();
+        plain.set_prefetch(false);
+        let mut fetching = plain.clone();
+        fetching.set_prefetch(true);
+        let trackers = [
+            Tracker::Ndda,
+            Tracker::OneDda,
+            Tracker::OneDdaClocks,
+            Tracker::Cumulative,
+            Tracker::BlendMax,
+            Tracker::BlendMix,
+        ];
+        for i in 0..300u64 {
+            let mut r = Rng::new(17, i);
+            let o = glam::Vec3::new(r.next_f32() * 40.0 - 10.0, r.next_f32() * 40.0 - 8.0, -4.0);
+            let target = glam::Vec3::new(r.next_f32() * 19.0, r.next_f32() * 23.0, 11.0);
+            let ray = Ray::new(o, (target - o).normalize());
+            let (Some(a), Some(b)) = (
+                plain.ray(&ray, 0.0, f32::INFINITY),
+                fetching.ray(&ray, 0.0, f32::INFINITY),
+            ) else {
+                continue;
+            };
+            for tracker in trackers {
+                let (mut ra, mut rb) = (Rng::new(3, i), Rng::new(3, i));
+                let (mut ca, mut cb) = (Counters::default(), Counters::default());
+                assert_eq!(
+                    tracker.first_collision(&a, 0, &mut ra, &mut ca),
+                    tracker.first_collision(&b, 0, &mut rb, &mut cb),
+                    "{tracker:?}, ray {i}"
+                );
+                assert_eq!((ca, ra.next_u32()), (cb, rb.next_u32()));
+            }
+            for estimator in [ShadowEstimator::Delta, ShadowEstimator::Ratio] {
+                for blend in [Blend::Density, Blend::Max, Blend::Mix] {
+                    let (mut ra, mut rb) = (Rng::new(4, i), Rng::new(4, i));
+                    let (mut ca, mut cb) = (Counters::default(), Counters::default());
+                    let ta = transmittance::through(estimator, &a, blend, 1.0, &mut ra, &mut ca);
+                    let tb = transmittance::through(estimator, &b, blend, 1.0, &mut rb, &mut cb);
+                    assert_eq!(ta.to_bits(), tb.to_bits());
+                    assert_eq!((ca, ra.next_u32()), (cb, rb.next_u32()));
+                }
+            }
+        }
+    }
 
     /// The compile-time channel counts give exactly the general 1-DDA's walk: the same
     /// hits, the same random numbers left, the same counts.

@@ -46,7 +46,10 @@ pub(crate) enum Event {
 }
 
 /// Advances a clock with residual optical depth `tau` through `[t0, t1)` under
-/// majorant `m`, calling `collide(t)` at each tentative collision. Returns the `t` at
+/// majorant `m`, calling `collide(t, next)` at each tentative collision, where `next`
+/// is where the following one will be if this one is null (the free path is drawn
+/// before the test, so a caller can prefetch the voxels there while it evaluates
+/// `t`; past `t1` it is only a guess). Returns the `t` at
 /// which `collide` said [`Event::Stop`], or `None` once the clock passes `t1` (with
 /// `tau` holding what is left for the next segment). A zero majorant leaves `tau`
 /// untouched: nothing can collide there.
@@ -57,7 +60,7 @@ pub(crate) fn track_segment(
     t1: f32,
     m: f32,
     rng: &mut Rng,
-    mut collide: impl FnMut(f32, &mut Rng) -> Event,
+    mut collide: impl FnMut(f32, f32, &mut Rng) -> Event,
 ) -> Option<f32> {
     if m <= 0.0 {
         return None;
@@ -87,7 +90,7 @@ pub(crate) fn track_segment(
             stalled = 0;
         }
         *tau = rng.exponential();
-        if collide(t, rng) == Event::Stop {
+        if collide(t, t + *tau * inv_m, rng) == Event::Stop {
             return Some(t);
         }
     }
@@ -95,18 +98,19 @@ pub(crate) fn track_segment(
 
 /// Delta tracking of one medium over a sequence of majorant segments, the shape of
 /// pbrt-v4's `SampleT_maj`: `collide` receives `(t, majorant, rng)` at each tentative
-/// collision. Returns where it stopped, or `None` if the walk left the last segment.
+/// collision, and the `next` one's position as [`track_segment`] gives it. Returns
+/// where it stopped, or `None` if the walk left the last segment.
 #[inline(always)]
 pub(crate) fn sample_t_maj(
     segments: impl Iterator<Item = MajorantSegment<f32>>,
     rng: &mut Rng,
-    mut collide: impl FnMut(f32, f32, &mut Rng) -> Event,
+    mut collide: impl FnMut(f32, f32, f32, &mut Rng) -> Event,
 ) -> Option<f32> {
     let mut tau = rng.exponential();
     for seg in segments {
         let m = seg.majorant;
-        if let Some(t) = track_segment(&mut tau, seg.t0, seg.t1, m, rng, |t, rng| {
-            collide(t, m, rng)
+        if let Some(t) = track_segment(&mut tau, seg.t0, seg.t1, m, rng, |t, next, rng| {
+            collide(t, next, m, rng)
         }) {
             return Some(t);
         }
@@ -157,7 +161,7 @@ mod tests {
         let mut tau = 1.0;
         let mut rng = Rng::new(3, 4);
         let mut calls = 0u32;
-        let stopped = track_segment(&mut tau, t0, t1, 1.0e9, &mut rng, |_, _| {
+        let stopped = track_segment(&mut tau, t0, t1, 1.0e9, &mut rng, |_, _, _| {
             calls += 1;
             Event::Null
         });
@@ -192,7 +196,7 @@ mod tests {
         let mut counters = Counters::default();
         for s in 0..n {
             let mut rng = Rng::for_sample(9, 0, s);
-            if let Some(t) = sample_t_maj(segs.iter().copied(), &mut rng, |_, m, rng| {
+            if let Some(t) = sample_t_maj(segs.iter().copied(), &mut rng, |_, _, m, rng| {
                 is_real(sigma, m, rng, &mut counters)
             }) {
                 sum += t as f64;

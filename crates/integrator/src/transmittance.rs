@@ -31,9 +31,10 @@ fn delta(ray: &MediumRay<'_>, blend: Blend, rng: &mut Rng, counters: &mut Counte
     let hit = sample_t_maj(
         ray.segments(ray.blend_of(blend), ray.t1),
         rng,
-        |t, m, rng| {
+        |t, next, m, rng| {
             // The null-collision test, the threshold `ξ·m` drawn first (see `is_real`).
             let threshold = rng.next_f32() * m;
+            ray.prefetch_all(next);
             if ray.blended_sigma_exceeds(blend, t, threshold, counters) {
                 Event::Stop
             } else {
@@ -58,7 +59,8 @@ fn ratio(
     let stopped = sample_t_maj(
         ray.segments(ray.blend_of(blend), ray.t1),
         rng,
-        |t, m, rng| {
+        |t, next, m, rng| {
+            ray.prefetch_all(next);
             // Where the fine majorant is 0 the weight is exactly 1, without a fetch.
             let s = ray.blended_sigma_unless_empty(blend, t, counters);
             tr *= (1.0 - s / m).max(0.0);
