@@ -255,9 +255,15 @@ fn cumulative(ray: &MediumRay<'_>, rng: &mut Rng, counters: &mut Counters) -> Op
         ray.segments(ray.summed(), ray.t1),
         rng,
         |t, next, m, rng| {
-            ray.prefetch_all(next);
-            let point = ray.at(t);
             let mut threshold = rng.next_f32() * m;
+            ray.prefetch_all(next);
+            // Σ σ_k ≤ Σ fine majorants: where that sum is at most the threshold, no
+            // channel takes it below zero (the same random number, the same decision).
+            if ray.fine_rules_out(Blend::Density, t, threshold) {
+                counters.null_collisions += 1;
+                return Event::Null;
+            }
+            let point = ray.at(t);
             for k in 0..n {
                 counters.density_samples += 1;
                 let s = point.sigma(k);
