@@ -816,17 +816,30 @@ impl<'a> MediumRay<'a> {
         }
     }
 
-    /// Blended extinction of every channel at `t`, exactly 0 without a fetch where the
-    /// fine majorant is 0 (counted as `N` density samples when evaluated).
+    /// Blended extinction of every channel at `t`, fetching only the channels whose
+    /// fine majorant is not 0 there (the others have `σ = 0` exactly); counted as one
+    /// density sample per channel fetched.
     #[inline(always)]
     pub fn blended_sigma_unless_empty(&self, blend: Blend, t: f32, counters: &mut Counters) -> f32 {
         let q = self.grid.at(t);
-        if let Some(f) = &self.medium.fine
-            && fine_blend(f, blend, q) <= 0.0
-        {
-            return 0.0;
+        let Some(f) = &self.medium.fine else {
+            return self.medium.blended_sigma_at(blend, q, counters) * self.scale;
+        };
+        let (cell, fine) = (f.cell_at(q), f.majorants());
+        let (mut sum, mut max) = (0.0f32, 0.0f32);
+        for k in 0..self.num_channels() {
+            if fine.channel(cell, k) > 0.0 {
+                counters.density_samples += 1;
+                let s = self.medium.sigma_at(k, q);
+                sum += s;
+                max = max.max(s);
+            }
         }
-        self.medium.blended_sigma_at(blend, q, counters) * self.scale
+        let blended = match blend {
+            Blend::Density => sum,
+            Blend::Max | Blend::Mix => max,
+        };
+        blended * self.scale
     }
 
     /// Colour of channel `n` at `t`.
