@@ -11,7 +11,7 @@
 //! Monte Carlo estimate converges to the reference" into assertions that fail on real
 //! bias but not on noise, [`estimate`] holds a render's per-pixel means and standard
 //! errors for them, and [`fixtures`] builds the small volumes, transfer functions and
-//! raw files the tests share.
+//! raw files the tests share, and [`formats`] small NIfTI and NRRD files.
 //!
 //! Only `mdwt-core`'s data types, `glam` and `tempfile` are used here, so the support
 //! code does not depend on the crates it tests.
@@ -20,6 +20,7 @@
 
 pub mod estimate;
 pub mod fixtures;
+pub mod formats;
 pub mod reference;
 pub mod stats;
 

@@ -27,9 +27,8 @@ const CAMERA: &str = "70,45,95,20,18,22,0,1,0,30";
 const LIGHT: &str = "-0.3,-1,-0.4,1.5";
 const SIZE: [u32; 2] = [24, 20];
 
-/// Writes the test volume (two float32 channels: a smooth bump and a ramp) and their
-/// TFs; returns the `--raw`/`--tf` arguments.
-fn inputs(dir: &Path) -> Vec<String> {
+/// The test volume's two channels: a smooth bump and a ramp.
+fn channel_values() -> [Vec<f32>; 2] {
     let a = smooth_values(DIMS);
     let b: Vec<f32> = (0..a.len())
         .map(|i| {
@@ -38,6 +37,13 @@ fn inputs(dir: &Path) -> Vec<String> {
             (x * 0.7 + z * 0.3) * a[i].sqrt()
         })
         .collect();
+    [a, b]
+}
+
+/// Writes the test volume (two float32 channels: a smooth bump and a ramp) and their
+/// TFs; returns the `--raw`/`--tf` arguments.
+fn inputs(dir: &Path) -> Vec<String> {
+    let [a, b] = channel_values();
     let ra = write_named_raw(dir, "bump", DIMS, ScalarType::F32, &raw_bytes_f32(&a));
     let rb = write_named_raw(dir, "ramp", DIMS, ScalarType::F32, &raw_bytes_f32(&b));
     let ta = write_tf(dir, "a.json", [0.0, 1.0], [1.0, 0.6, 0.2], 0.35);
@@ -57,6 +63,18 @@ fn inputs(dir: &Path) -> Vec<String> {
 /// `mdwt render` over the test volume with `extra` flags: single-process for
 /// `ranks == 0`, else under `mpirun -np ranks`.
 fn render(dir: &Path, ranks: usize, spp: u32, seed: u64, extra: &[&str]) -> Run {
+    render_of(dir, inputs(dir), ranks, spp, seed, extra)
+}
+
+/// [`render`] of the volume arguments `input`.
+fn render_of(
+    dir: &Path,
+    input: Vec<String>,
+    ranks: usize,
+    spp: u32,
+    seed: u64,
+    extra: &[&str],
+) -> Run {
     let mut args: Vec<String> = Vec::new();
     if ranks > 0 {
         args.extend(
@@ -73,7 +91,7 @@ fn render(dir: &Path, ranks: usize, spp: u32, seed: u64, extra: &[&str]) -> Run 
         );
     }
     args.push("render".into());
-    args.extend(inputs(dir));
+    args.extend(input);
     let spp = spp.to_string();
     let seed = seed.to_string();
     let (w, h) = (SIZE[0].to_string(), SIZE[1].to_string());
@@ -131,12 +149,25 @@ fn reference(dir: &Path, spp: u32, seed: u64) -> (Renderer, Estimate) {
         .collect();
     let volume =
         mdwt_io::load_raw_volume(&files, &Default::default(), Vec3::ONE).expect("test volume");
+    reference_of(dir, volume, glam::Affine3A::IDENTITY, spp, seed)
+}
+
+/// The single-process render of `volume` placed by `transform`, with the test's TFs,
+/// camera and light.
+fn reference_of(
+    dir: &Path,
+    volume: mdwt_core::Volume,
+    transform: glam::Affine3A,
+    spp: u32,
+    seed: u64,
+) -> (Renderer, Estimate) {
     let tfs = ["a.json", "b.json"]
         .iter()
         .map(|t| mdwt_io::load_tf(&dir.join(t)).unwrap().tf)
         .collect();
     let mut scene = Scene::from_volume(std::sync::Arc::new(volume), tfs);
     scene.instances[0].macrocell_size = Some(4);
+    scene.instances[0].transform = transform;
     let c: Vec<f32> = CAMERA.split(',').map(|x| x.parse().unwrap()).collect();
     scene.camera = Some(Camera::look_at(
         Vec3::new(c[0], c[1], c[2]),
@@ -328,6 +359,121 @@ fn bricks_mode_agrees_with_one_process_and_splits_the_voxels() {
             );
         }
     }
+}
+
+/// A NIfTI input in `bricks` mode is read by offset (each rank reads its brick, the
+/// header's byte order, scaling and placement applied as the whole-file load applies
+/// them) and agrees with the single-process render of the same file.
+#[test]
+fn bricks_mode_reads_a_nifti_by_offset_and_agrees_with_one_process() {
+    use mdwt_test_support::formats::{Elem, Nifti};
+    let dir = temp_dir();
+    let d = dir.path();
+    inputs(d);
+    // Two volumes of a 4-D big-endian int16 file, scaled back to the values.
+    let [a, b] = channel_values();
+    let slope = 1.0 / 32000.0;
+    let stored: Vec<u8> = a
+        .iter()
+        .chain(&b)
+        .flat_map(|v| ((v / slope).round() as i16).to_be_bytes())
+        .collect();
+    let mut h = Nifti::new(
+        &[DIMS[0] as i64, DIMS[1] as i64, DIMS[2] as i64, 2],
+        Elem::I16,
+    );
+    h.big = true;
+    h.scale = (slope as f64, 0.0);
+    h.pixdim = [1.0, 1.0, 1.0];
+    let nii = h.write(d, "two.nii", &stored);
+    let input: Vec<String> = [nii.to_str().unwrap(), "--tf", "a.json", "--tf", "b.json"]
+        .map(String::from)
+        .to_vec();
+    let file = mdwt_io::load_volume_file(&nii, &Default::default()).unwrap();
+    let chosen = [(&file, file.channels.iter().collect::<Vec<_>>())];
+    let placed = mdwt_io::volume_file::volume_from_files(&chosen, None).unwrap();
+    let spp = 512;
+    let (_, single) = reference_of(d, placed.volume, placed.transform, 8 * spp, 13);
+    let bricks_se: Vec<f64> = single
+        .ses
+        .iter()
+        .map(|s| (8f64.sqrt() * s).max(2.0 / spp as f64))
+        .collect();
+    let run = render_of(
+        d,
+        input,
+        2,
+        spp,
+        31,
+        &[
+            "--distribute",
+            "bricks",
+            "-o",
+            "nii.exr",
+            "--stats",
+            "nii.json",
+        ],
+    );
+    run.assert_success();
+    let got = values(&read(d, "nii.exr"));
+    compare(
+        "bricks of a NIfTI, 2 ranks vs one process",
+        &single,
+        &got,
+        &bricks_se,
+        &Tolerance::default(),
+    );
+    let s = stats(d, "nii.json");
+    assert_eq!(s["read_by_offset"], true, "{s}");
+    let voxels = s["volume_voxels"].as_u64().unwrap();
+    for rank in s["per_rank"].as_array().unwrap() {
+        let share = rank["voxels_held"].as_u64().unwrap() as f64 / voxels as f64;
+        assert!(
+            share < 0.75,
+            "a rank holds {:.1}% of the voxels",
+            100.0 * share
+        );
+    }
+    // The same file gzipped cannot be read by offset: every rank loads it whole, and
+    // the note says which input and why.
+    let gz = d.join("two.nii.gz");
+    let mut enc = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::fast());
+    std::io::Write::write_all(&mut enc, &std::fs::read(&nii).unwrap()).unwrap();
+    std::fs::write(&gz, enc.finish().unwrap()).unwrap();
+    let _one = MPIRUN.lock().unwrap_or_else(|e| e.into_inner());
+    let run = Mdwt::new("mpirun", d).run([
+        "--allow-run-as-root",
+        "--oversubscribe",
+        "-np",
+        "2",
+        BIN,
+        "render",
+        gz.to_str().unwrap(),
+        "--distribute",
+        "bricks",
+        "--spp",
+        "1",
+        "--width",
+        "8",
+        "--height",
+        "8",
+        "--stats",
+        "gz.json",
+        "-o",
+        "gz.png",
+    ]);
+    run.assert_success();
+    let notes: Vec<&str> = run
+        .stderr
+        .lines()
+        .filter(|l| l.starts_with("note:"))
+        .collect();
+    assert_eq!(notes.len(), 1, "{}", run.describe());
+    assert!(
+        notes[0].contains("two.nii.gz") && notes[0].contains("gzip"),
+        "{notes:?}"
+    );
+    assert_eq!(stats(d, "gz.json")["read_by_offset"], false);
 }
 
 #[test]

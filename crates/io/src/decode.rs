@@ -223,6 +223,94 @@ impl<T: Voxel + FromF64> Outs<T> {
     }
 }
 
+/// One stored element as the value every decoder keeps: reinterpreted (swapped where
+/// `swap`) when it is kept as stored, else decoded, scaled and converted.
+#[inline]
+fn convert<T: Voxel + FromF64>(src: SrcType, swap: bool, scale: Option<Scale>, elem: &[u8]) -> T {
+    if scale.is_none() && src.is_native() {
+        // Same type: reinterpret (swapped where needed).
+        let mut a = [0u8; 8];
+        let n = elem.len();
+        a[..n].copy_from_slice(elem);
+        if swap {
+            a[..n].reverse();
+        }
+        let mut out = T::ZERO;
+        bytes_mut(std::slice::from_mut(&mut out)).copy_from_slice(&a[..n]);
+        out
+    } else {
+        let x = element_f64(src, elem, swap);
+        let x = scale.map_or(x, |s| x * s.slope + s.inter);
+        // Scaled and widened outputs are float types: always in range.
+        T::from_f64(x).unwrap_or(T::ZERO)
+    }
+}
+
+/// How stored elements become the values kept: what [`ArraySink`] applies to a
+/// payload, applied to a part of one (a brick's rows read by offset, see
+/// [`rows`](crate::rows)), with the same conversion code, so both give the same bits.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Conversion {
+    /// The stored element type.
+    pub src: SrcType,
+    /// The stored byte order.
+    pub endian: Endian,
+    /// The scaling applied, and the (float) type it is kept in.
+    pub scale: Option<(Scale, ScalarType)>,
+}
+
+impl Conversion {
+    /// The type the values are kept in.
+    pub fn out_type(&self) -> ScalarType {
+        self.scale.map_or(self.src.out_type(), |(_, t)| t)
+    }
+
+    /// Whether the stored bytes are the kept little-endian values as they are.
+    pub fn is_identity(&self) -> bool {
+        self.scale.is_none()
+            && self.src.is_native()
+            && !(self.endian == Endian::Big && self.src.size() > 1)
+    }
+
+    /// Converts elements of `stored` (whole elements; every `stride`th one from
+    /// `first` on) into `out`, as little-endian values of [`Self::out_type`], one per
+    /// `out` slot; `stored` must hold at least that many.
+    pub fn convert(&self, stored: &[u8], stride: usize, first: usize, out: &mut [u8]) {
+        fn run<T: Voxel + FromF64>(
+            c: &Conversion,
+            stored: &[u8],
+            stride: usize,
+            first: usize,
+            out: &mut [u8],
+        ) {
+            let swap = c.endian.needs_swap() && c.src.size() > 1;
+            let scale = c.scale.map(|(s, _)| s);
+            let elems = stored
+                .chunks_exact(c.src.size())
+                .skip(first)
+                .step_by(stride.max(1));
+            for (o, e) in out.chunks_exact_mut(std::mem::size_of::<T>()).zip(elems) {
+                let mut v: T = convert(c.src, swap, scale, e);
+                let b = bytes_mut(std::slice::from_mut(&mut v));
+                if cfg!(target_endian = "big") {
+                    b.reverse();
+                }
+                o.copy_from_slice(b);
+            }
+        }
+        match self.out_type() {
+            ScalarType::U8 => run::<u8>(self, stored, stride, first, out),
+            ScalarType::I8 => run::<i8>(self, stored, stride, first, out),
+            ScalarType::U16 => run::<u16>(self, stored, stride, first, out),
+            ScalarType::I16 => run::<i16>(self, stored, stride, first, out),
+            ScalarType::U32 => run::<u32>(self, stored, stride, first, out),
+            ScalarType::I32 => run::<i32>(self, stored, stride, first, out),
+            ScalarType::F32 => run::<f32>(self, stored, stride, first, out),
+            ScalarType::F64 => run::<f64>(self, stored, stride, first, out),
+        }
+    }
+}
+
 /// The bytes of a typed slice, for filling it from a stream.
 fn bytes_mut<T: Voxel>(v: &mut [T]) -> &mut [u8] {
     // SAFETY: `Voxel` types are plain integers and floats: no padding, every bit
@@ -233,24 +321,7 @@ fn bytes_mut<T: Voxel>(v: &mut [T]) -> &mut [u8] {
 impl<T: Voxel + FromF64> TypedOut for Outs<T> {
     #[inline]
     fn write(&mut self, index: usize, elem: &[u8]) {
-        let v = if self.scale.is_none() && self.src.is_native() {
-            // Same type: reinterpret (swapped where needed).
-            let mut a = [0u8; 8];
-            let n = elem.len();
-            a[..n].copy_from_slice(elem);
-            if self.swap {
-                a[..n].reverse();
-            }
-            let mut out = T::ZERO;
-            bytes_mut(std::slice::from_mut(&mut out)).copy_from_slice(&a[..n]);
-            out
-        } else {
-            let x = element_f64(self.src, elem, self.swap);
-            let x = self.scale.map_or(x, |s| x * s.slope + s.inter);
-            // Scaled and widened outputs are float types: always in range.
-            T::from_f64(x).unwrap_or(T::ZERO)
-        };
-        *self.slot(index) = v;
+        *self.slot(index) = convert(self.src, self.swap, self.scale, elem);
     }
 
     fn write_value(&mut self, index: usize, v: f64) -> bool {

@@ -10,6 +10,10 @@
 //!   [`vtk`] image data and [`tiff_stack`]s. Headers are checked before anything is
 //!   allocated; [`decode`] fills buffers of exactly the promised size (bombs and short
 //!   payloads are errors), and [`source`] memory-maps voxels that can be used in place.
+//!   [`volume_file::open_volume_file`] opens the same files without reading their
+//!   voxels where they are stored uncompressed at a known offset (raw, `.nii`,
+//!   `.hdr`/`.img`, NRRD `encoding: raw`), and [`rows`] reads parts of them by offset,
+//!   converted as the whole-file load converts them (a distributed render's bricks).
 //! - [`tf_file`]: transfer functions from native JSON, ParaView exports or built-in
 //!   colour-map names (SPEC section 2), returned with warnings as [`TfLoad`].
 //! - [`manifest`]: the volume description object of SPEC section 3 (`MDWT_volume`),
@@ -35,6 +39,7 @@ pub mod nifti;
 pub mod nrrd;
 pub mod png_file;
 pub mod raw;
+pub mod rows;
 pub mod source;
 pub mod tf_file;
 pub mod tiff_stack;
@@ -47,8 +52,9 @@ pub use gltf_scene::{LoadedScene, load_gltf_from_slice, load_gltf_scene};
 pub use image_file::write_image;
 pub use png_file::{read_png, write_png};
 pub use raw::{
-    RawLayout, RawOptions, RawRows, load_raw_channel, load_raw_from_slice, load_raw_volume,
-    parse_raw_name, parse_scalar_type, write_raw,
+    RawLayout, RawOptions, load_raw_channel, load_raw_from_slice, load_raw_volume, parse_raw_name,
+    parse_scalar_type, write_raw,
 };
+pub use rows::{FileRows, StoredVoxels};
 pub use tf_file::{TfLoad, load_tf, parse_tf_json, tf_from_arg, tf_from_value, tf_to_json};
 pub use volume_file::{VolumeFile, load_volume_file};

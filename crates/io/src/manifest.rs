@@ -20,7 +20,8 @@ use crate::error::{IoError, Result};
 use crate::raw::{RawOptions, parse_scalar_type};
 use crate::tf_file::{TfLoad, load_tf, tf_from_value};
 use crate::volume_file::{
-    FileChannel, VolumeFile, VolumeFormat, load_volume_file, volume_from_files,
+    ChannelLayout, FileChannel, PlacedLayout, VolumeFile, VolumeFileLayout, VolumeFormat,
+    layout_from_files, load_volume_file, open_volume_file, volume_from_files,
 };
 use glam::{Affine3A, UVec3, Vec3};
 use mdwt_core::{TransferFunction, Volume};
@@ -138,6 +139,163 @@ pub fn load_volume_spec(
     origin: &str,
     cache: &mut ChannelCache,
 ) -> Result<LoadedVolume> {
+    let (placed, parts) = describe_spec(
+        spec,
+        base,
+        origin,
+        |path, opts| cache.file(path, opts),
+        |chosen: &[(&VolumeFile, Vec<&FileChannel>)], spacing| volume_from_files(chosen, spacing),
+    )?;
+    let mut warnings = parts.warnings;
+    warnings.extend(placed.warnings);
+    Ok(LoadedVolume {
+        volume: placed.volume,
+        transfer_functions: parts.transfer_functions,
+        macrocell_size: spec.macrocell_size,
+        unit_distance: spec.unit_distance,
+        transform: placed.transform,
+        warnings,
+    })
+}
+
+/// A volume of a description opened for reading its voxels by offset
+/// ([`open_volume_path`]): its channels as [`load_volume_spec`] would load them.
+#[derive(Clone, Debug)]
+pub struct VolumeLayout {
+    /// The channels, placed.
+    pub layout: PlacedLayout,
+    /// One entry per channel; `None` where the description gives no TF.
+    pub transfer_functions: Vec<Option<TransferFunction>>,
+    /// The description's macrocell size, if any.
+    pub macrocell_size: Option<u32>,
+    /// The description's unit distance, if any.
+    pub unit_distance: Option<f32>,
+    /// As [`LoadedVolume::warnings`].
+    pub warnings: Vec<String>,
+    /// The files loaded whole, each with the reason (formats that cannot be read by
+    /// offset).
+    pub loaded_whole: Vec<(PathBuf, String)>,
+}
+
+/// Opens the volume a [`VolumeSpec`] describes for reading by offset, with the checks
+/// and warnings of [`load_volume_spec`]: channels in raw, uncompressed NIfTI and raw
+/// NRRD files stay in their files ([`open_volume_file`]), the others are loaded.
+pub fn open_volume_spec(spec: &VolumeSpec, base: &Path, origin: &str) -> Result<VolumeLayout> {
+    let mut opened: HashMap<(PathBuf, RawOptions), Arc<VolumeFileLayout>> = HashMap::new();
+    let (layout, parts) = describe_spec(
+        spec,
+        base,
+        origin,
+        |path, opts| {
+            let key = (
+                std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf()),
+                *opts,
+            );
+            if let Some(f) = opened.get(&key) {
+                return Ok(f.clone());
+            }
+            let f = Arc::new(open_volume_file(path, opts)?);
+            opened.insert(key, f.clone());
+            Ok(f)
+        },
+        |chosen: &[(&VolumeFileLayout, Vec<&ChannelLayout>)], spacing| {
+            let whole = chosen
+                .iter()
+                .filter_map(|(f, _)| f.loaded_whole.clone().map(|w| (f.path.clone(), w)))
+                .fold(Vec::new(), |mut v: Vec<(PathBuf, String)>, w| {
+                    if !v.iter().any(|(p, _)| *p == w.0) {
+                        v.push(w);
+                    }
+                    v
+                });
+            Ok((layout_from_files(chosen, spacing)?, whole))
+        },
+    )?;
+    let (layout, loaded_whole) = layout;
+    let mut warnings = parts.warnings;
+    warnings.extend(layout.warnings.iter().cloned());
+    Ok(VolumeLayout {
+        layout,
+        transfer_functions: parts.transfer_functions,
+        macrocell_size: spec.macrocell_size,
+        unit_distance: spec.unit_distance,
+        warnings,
+        loaded_whole,
+    })
+}
+
+/// Opens a volume manifest (a JSON file or a directory holding [`MANIFEST_NAME`]) for
+/// reading by offset, as [`load_volume_path`] loads it.
+pub fn open_volume_path(path: &Path) -> Result<VolumeLayout> {
+    let (text, base, origin) = read_manifest(path)?;
+    let spec = parse_volume_spec(&text, &origin)?;
+    open_volume_spec(&spec, &base, &origin)
+}
+
+/// What a file gives a description, loaded or opened by offset.
+trait SpecFile {
+    type Channel;
+    fn format(&self) -> VolumeFormat;
+    fn first_dims(&self) -> UVec3;
+    fn warnings(&self) -> &[String];
+    fn pick(&self, array: Option<&str>, component: Option<u32>) -> Result<Vec<&Self::Channel>>;
+    fn label(c: &Self::Channel) -> String;
+}
+
+impl SpecFile for VolumeFile {
+    type Channel = FileChannel;
+    fn format(&self) -> VolumeFormat {
+        self.format
+    }
+    fn first_dims(&self) -> UVec3 {
+        self.channels[0].channel.dims()
+    }
+    fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+    fn pick(&self, array: Option<&str>, component: Option<u32>) -> Result<Vec<&FileChannel>> {
+        self.select(array, component)
+    }
+    fn label(c: &FileChannel) -> String {
+        crate::volume_file::channel_label(c)
+    }
+}
+
+impl SpecFile for VolumeFileLayout {
+    type Channel = ChannelLayout;
+    fn format(&self) -> VolumeFormat {
+        self.format
+    }
+    fn first_dims(&self) -> UVec3 {
+        self.channels[0].dims
+    }
+    fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+    fn pick(&self, array: Option<&str>, component: Option<u32>) -> Result<Vec<&ChannelLayout>> {
+        self.select(array, component)
+    }
+    fn label(c: &ChannelLayout) -> String {
+        c.name.clone()
+    }
+}
+
+/// What [`describe_spec`] gives besides the volume.
+struct SpecParts {
+    transfer_functions: Vec<Option<TransferFunction>>,
+    warnings: Vec<String>,
+}
+
+/// The checks, files, TFs and channel choices of a description, the same whether its
+/// files are loaded (`open` loads them) or opened by offset; `assemble` makes the
+/// volume of the chosen channels.
+fn describe_spec<F: SpecFile, T>(
+    spec: &VolumeSpec,
+    base: &Path,
+    origin: &str,
+    mut open: impl FnMut(&Path, &RawOptions) -> Result<Arc<F>>,
+    assemble: impl FnOnce(&[(&F, Vec<&F::Channel>)], Option<Vec3>) -> Result<T>,
+) -> Result<(T, SpecParts)> {
     if spec.channels.is_empty() {
         return Err(invalid(
             origin,
@@ -174,20 +332,20 @@ pub fn load_volume_spec(
             dims: spec.dims.map(UVec3::from_array),
             scalar_type,
         };
-        let file = cache.file(&path, &opts)?;
-        if file.format != VolumeFormat::Raw {
+        let file = open(&path, &opts)?;
+        if file.format() != VolumeFormat::Raw {
             if ch.scalar_type.is_some() {
                 return Err(invalid(
                     origin,
                     format!(
                         "channel {i} ({}): \"type\" applies to raw files; a {} file carries its own",
                         ch.uri,
-                        file.format.name()
+                        file.format().name()
                     ),
                 ));
             }
             if let Some(d) = spec.dims.map(UVec3::from_array) {
-                let got = file.channels[0].channel.dims();
+                let got = file.first_dims();
                 if got != d {
                     return Err(invalid(
                         origin,
@@ -201,7 +359,7 @@ pub fn load_volume_spec(
                 }
             }
         }
-        warnings.extend(file.warnings.iter().cloned());
+        warnings.extend(file.warnings().iter().cloned());
         files.push((file, ch));
         let tf = match &ch.transfer_function {
             None => None,
@@ -216,19 +374,16 @@ pub fn load_volume_spec(
             tf
         }));
     }
-    let mut chosen: Vec<(&VolumeFile, Vec<&FileChannel>)> = Vec::with_capacity(files.len());
+    let mut chosen: Vec<(&F, Vec<&F::Channel>)> = Vec::with_capacity(files.len());
     for (i, (file, ch)) in files.iter().enumerate() {
-        let picked = file
-            .select(ch.array.as_deref(), ch.component)
-            .map_err(|e| IoError::InScene {
-                origin: format!("{origin}: channel {i}"),
-                source: Box::new(e),
-            })?;
+        let picked =
+            file.pick(ch.array.as_deref(), ch.component)
+                .map_err(|e| IoError::InScene {
+                    origin: format!("{origin}: channel {i}"),
+                    source: Box::new(e),
+                })?;
         if picked.len() > 1 {
-            let names: Vec<String> = picked
-                .iter()
-                .map(|c| crate::volume_file::channel_label(c))
-                .collect();
+            let names: Vec<String> = picked.iter().map(|c| F::label(c)).collect();
             return Err(invalid(
                 origin,
                 format!(
@@ -241,22 +396,20 @@ pub fn load_volume_spec(
         }
         chosen.push((file.as_ref(), picked));
     }
-    let placed = volume_from_files(&chosen, spacing).map_err(|e| match e {
+    let placed = assemble(&chosen, spacing).map_err(|e| match e {
         IoError::Volume { source, .. } => IoError::Volume {
             origin: origin.into(),
             source,
         },
         e => e,
     })?;
-    warnings.extend(placed.warnings);
-    Ok(LoadedVolume {
-        volume: placed.volume,
-        transfer_functions: tfs,
-        macrocell_size: spec.macrocell_size,
-        unit_distance: spec.unit_distance,
-        transform: placed.transform,
-        warnings,
-    })
+    Ok((
+        placed,
+        SpecParts {
+            transfer_functions: tfs,
+            warnings,
+        },
+    ))
 }
 
 /// A URI relative to `base`; only plain relative or absolute file paths are accepted.
@@ -273,6 +426,12 @@ fn resolve_uri(base: &Path, uri: &str, origin: &str) -> Result<PathBuf> {
 /// Loads a volume manifest: a JSON file with a [`VolumeSpec`], or a directory holding
 /// [`MANIFEST_NAME`].
 pub fn load_volume_path(path: &Path) -> Result<LoadedVolume> {
+    let (text, base, origin) = read_manifest(path)?;
+    load_volume_json(&text, &base, &origin)
+}
+
+/// The text, base folder and name of a manifest file or directory.
+fn read_manifest(path: &Path) -> Result<(String, PathBuf, String)> {
     let file = if path.is_dir() {
         path.join(MANIFEST_NAME)
     } else {
@@ -290,8 +449,8 @@ pub fn load_volume_path(path: &Path) -> Result<LoadedVolume> {
         ));
     }
     let text = crate::tf_file::read_json_text(&file, "a volume description")?;
-    let base = file.parent().unwrap_or(Path::new("."));
-    load_volume_json(&text, base, &file.display().to_string())
+    let base = file.parent().unwrap_or(Path::new(".")).to_path_buf();
+    Ok((text, base, file.display().to_string()))
 }
 
 /// Parses the JSON text of a [`VolumeSpec`]; `origin` (the file) starts every message,

@@ -25,14 +25,18 @@
 //!   [`volume_file`](crate::volume_file)). World units are the file's (`xyzt_units`:
 //!   metres, millimetres or microns), RAS+.
 
-use crate::decode::{ArraySink, Endian, Layout, Scale, SrcType};
+use crate::decode::{ArraySink, Conversion, Endian, Layout, Scale, SrcType};
 use crate::error::{IoError, Result};
+use crate::rows::StoredVoxels;
 use crate::source::{InputFile, check_memory, decode_error, payload_bytes};
-use crate::volume_file::{Frame, Placement, VolumeFile, VolumeFormat, array_channels};
+use crate::volume_file::{
+    Frame, Placement, VolumeFile, VolumeFileLayout, VolumeFormat, array_channels, array_layouts,
+};
 use glam::{Mat3, Quat, UVec3, Vec3};
 use mdwt_core::ScalarType;
 use std::io::Read;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// Header length of NIfTI-1.
 const N1_LEN: usize = 348;
@@ -322,7 +326,30 @@ fn load_input(input: InputFile) -> Result<VolumeFile> {
     load_file(input).map_err(|e| crate::error::in_file(&path, e))
 }
 
-fn load_file(mut input: InputFile) -> Result<VolumeFile> {
+type GzReader = flate2::read::MultiGzDecoder<std::io::BufReader<InputFile>>;
+
+/// What a NIfTI header says of its voxels and their placement: the part of loading
+/// that reading by offset ([`open`]) shares with the whole-file load.
+struct Described {
+    h: Header,
+    header_len: usize,
+    /// The open gzip stream, positioned after the header, of a `.nii.gz`.
+    decoder: Option<GzReader>,
+    src: SrcType,
+    per_voxel: usize,
+    comps: usize,
+    dims: UVec3,
+    count: usize,
+    layout: Layout,
+    scale: Option<(Scale, ScalarType)>,
+    payload: u64,
+    out_bytes: u64,
+    vox_offset: u64,
+    placement: Placement,
+    warnings: Vec<String>,
+}
+
+fn describe(input: &mut InputFile) -> Result<Described> {
     let path = input.path.clone();
     let path = path.as_path();
     let head = input.prefix(2)?;
@@ -355,7 +382,6 @@ fn load_file(mut input: InputFile) -> Result<VolumeFile> {
     };
     let h = parse_header(path, &header_bytes)?;
     let header_len = if h.version == 1 { N1_LEN } else { N2_LEN };
-
     // Dimensions: every listed one at least 1; x, y, z the grid, the rest channels.
     let nd = h.dim[0];
     if !(1..=7).contains(&nd) {
@@ -454,30 +480,145 @@ fn load_file(mut input: InputFile) -> Result<VolumeFile> {
         ));
     }
     let vox_offset = h.vox_offset as u64;
-
-    // The data: in the `.img` beside a pair's header, else after the header.
     let layout = if per_voxel > 1 {
         Layout::Interleaved
     } else {
         Layout::Planar
     };
-    let (data, encoding) = if h.pair {
-        let img = data_file_of_pair(path);
-        let mut data_in = InputFile::open(&img)?;
-        check_fits(&img, vox_offset, payload, data_in.len)?;
-        check_memory(path, out_bytes)?;
-        let data = read_plain(
-            &mut data_in,
-            src,
-            h.endian,
-            vox_offset,
-            count,
-            comps,
-            layout,
-            scale,
-        )?;
-        (data, format!("{} .hdr/.img pair", endian_name(h.endian)))
-    } else if let Some(mut d) = decoder {
+    let (m, t, source) = affine(&h, &mut warnings, path);
+    let (frame, spacing) = Frame::from_index_affine(m, t).ok_or_else(|| {
+        bad(
+            path,
+            format!("the {source} affine is singular or not finite"),
+        )
+    })?;
+    let placement = Placement {
+        spacing,
+        frame: Some(frame),
+        spacing_in_file: true,
+        source,
+    };
+    Ok(Described {
+        h,
+        header_len,
+        decoder,
+        src,
+        per_voxel,
+        comps,
+        dims,
+        count,
+        layout,
+        scale,
+        payload,
+        out_bytes,
+        vox_offset,
+        placement,
+        warnings,
+    })
+}
+
+impl Described {
+    /// The type stored where it differs from the kept one, for `mdwt info`.
+    fn stored_type(&self) -> Option<String> {
+        match self.scale {
+            Some((s, _)) => Some(format!(
+                "{} scaled by {} + {}",
+                self.src.name(),
+                s.slope,
+                s.inter
+            )),
+            None if !self.src.is_native() => Some(self.src.name().to_string()),
+            None => None,
+        }
+    }
+
+    fn format(&self) -> VolumeFormat {
+        if self.h.version == 1 {
+            VolumeFormat::Nifti1
+        } else {
+            VolumeFormat::Nifti2
+        }
+    }
+
+    /// The data file and the voxels' offset in it, checked to hold the payload
+    /// (uncompressed files only).
+    fn data_file(&self, path: &Path, input: &InputFile) -> Result<(Option<InputFile>, u64)> {
+        let vox_offset = self.vox_offset;
+        if self.h.pair {
+            let img = data_file_of_pair(path);
+            let data_in = InputFile::open(&img)?;
+            check_fits(&img, vox_offset, self.payload, data_in.len)?;
+            Ok((Some(data_in), vox_offset))
+        } else {
+            if vox_offset < self.header_len as u64 {
+                return Err(bad(
+                    path,
+                    format!(
+                        "vox_offset {vox_offset} lies inside the {}-byte header",
+                        self.header_len
+                    ),
+                ));
+            }
+            check_fits(path, vox_offset, self.payload, input.len)?;
+            Ok((None, vox_offset))
+        }
+    }
+}
+
+/// Opens a NIfTI file for reading by offset: an uncompressed `.nii` or `.hdr`/`.img`
+/// pair keeps its voxels in the file (see [`crate::rows`]); a `.nii.gz` is loaded whole.
+pub(crate) fn open(path: &Path) -> Result<VolumeFileLayout> {
+    let mut input = InputFile::open(path)?;
+    let d = describe(&mut input).map_err(|e| crate::error::in_file(path, e))?;
+    if d.decoder.is_some() {
+        drop(d);
+        return Ok(VolumeFileLayout::loaded(
+            load_input(input)?,
+            "gzip-compressed NIfTI is loaded whole (a deflate stream cannot be read from the middle)",
+        ));
+    }
+    let (data, offset) = d
+        .data_file(path, &input)
+        .map_err(|e| crate::error::in_file(path, e))?;
+    let data_path = data.map_or_else(|| path.to_path_buf(), |f| f.path);
+    let voxels = Arc::new(StoredVoxels {
+        data_path,
+        offset,
+        dims: d.dims,
+        comps: d.comps,
+        layout: d.layout,
+        conversion: Conversion {
+            src: d.src,
+            endian: d.h.endian,
+            scale: d.scale,
+        },
+    });
+    Ok(VolumeFileLayout {
+        path: path.to_path_buf(),
+        format: d.format(),
+        channels: array_layouts(&stem(path), voxels, d.stored_type(), &d.placement),
+        warnings: d.warnings,
+        loaded_whole: None,
+    })
+}
+
+fn load_file(mut input: InputFile) -> Result<VolumeFile> {
+    let path = input.path.clone();
+    let path = path.as_path();
+    let mut d = describe(&mut input)?;
+    let (src, comps, count, layout, scale, payload, out_bytes) = (
+        d.src,
+        d.comps,
+        d.count,
+        d.layout,
+        d.scale,
+        d.payload,
+        d.out_bytes,
+    );
+    let (h, vox_offset, header_len) = (&d.h, d.vox_offset, d.header_len);
+    let per_voxel = d.per_voxel;
+    // The data: in the `.img` beside a pair's header, else after the header.
+    let (data, encoding) = if let Some(mut dec) = d.decoder.take() {
         if vox_offset < header_len as u64 {
             return Err(bad(
                 path,
@@ -497,7 +638,7 @@ fn load_file(mut input: InputFile) -> Result<VolumeFile> {
         check_memory(path, out_bytes)?;
         // Skip extensions up to the voxels.
         let skip = vox_offset - header_len as u64;
-        let skipped = std::io::copy(&mut (&mut d).take(skip), &mut std::io::sink())
+        let skipped = std::io::copy(&mut (&mut dec).take(skip), &mut std::io::sink())
             .map_err(|e| bad(path, format!("gzip data: {e}")))?;
         if skipped < skip {
             return Err(bad(
@@ -506,11 +647,11 @@ fn load_file(mut input: InputFile) -> Result<VolumeFile> {
             ));
         }
         let mut sink = ArraySink::new(src, h.endian, comps, count, layout, scale);
-        sink.read_exact_from(&mut d)
+        sink.read_exact_from(&mut dec)
             .map_err(|e| decode_error(path, e))?;
         // Bytes after the promised payload would mean the header is wrong.
         let mut extra = [0u8; 1];
-        if matches!(d.read(&mut extra), Ok(1)) {
+        if matches!(dec.read(&mut extra), Ok(1)) {
             return Err(decode_error(
                 path,
                 crate::decode::DecodeError::TooLong { expected: payload },
@@ -519,68 +660,52 @@ fn load_file(mut input: InputFile) -> Result<VolumeFile> {
         let data = sink.finish().map_err(|e| decode_error(path, e))?;
         (data, format!("gzip, {}", endian_name(h.endian)))
     } else {
-        if vox_offset < header_len as u64 {
-            return Err(bad(
-                path,
-                format!("vox_offset {vox_offset} lies inside the {header_len}-byte header"),
-            ));
-        }
-        check_fits(path, vox_offset, payload, input.len)?;
+        let (data_in, offset) = d.data_file(path, &input)?;
         check_memory(path, out_bytes)?;
-        let mapped = scale.is_none()
-            && per_voxel == 1
-            && src.is_native()
-            && !h.endian.needs_swap()
-            && vox_offset % src.size() as u64 == 0;
-        let data = read_plain(
-            &mut input, src, h.endian, vox_offset, count, comps, layout, scale,
-        )?;
-        (
-            data,
-            format!(
-                "uncompressed, {}{}",
-                endian_name(h.endian),
-                if mapped { ", memory-mapped" } else { "" }
-            ),
-        )
-    };
-
-    let (m, t, source) = affine(&h, &mut warnings, path);
-    let (frame, spacing) = Frame::from_index_affine(m, t).ok_or_else(|| {
-        bad(
-            path,
-            format!("the {source} affine is singular or not finite"),
-        )
-    })?;
-    let placement = Placement {
-        spacing,
-        frame: Some(frame),
-        spacing_in_file: true,
-        source,
+        match data_in {
+            Some(mut data_in) => {
+                let data = read_plain(
+                    &mut data_in,
+                    src,
+                    h.endian,
+                    offset,
+                    count,
+                    comps,
+                    layout,
+                    scale,
+                )?;
+                (data, format!("{} .hdr/.img pair", endian_name(h.endian)))
+            }
+            None => {
+                let mapped = scale.is_none()
+                    && per_voxel == 1
+                    && src.is_native()
+                    && !h.endian.needs_swap()
+                    && offset % src.size() as u64 == 0;
+                let data = read_plain(
+                    &mut input, src, h.endian, offset, count, comps, layout, scale,
+                )?;
+                (
+                    data,
+                    format!(
+                        "uncompressed, {}{}",
+                        endian_name(h.endian),
+                        if mapped { ", memory-mapped" } else { "" }
+                    ),
+                )
+            }
+        }
     };
     let name = stem(path);
-    let stored_type = match scale {
-        Some((s, _)) => Some(format!(
-            "{} scaled by {} + {}",
-            src.name(),
-            s.slope,
-            s.inter
-        )),
-        None if !src.is_native() => Some(src.name().to_string()),
-        None => None,
-    };
-    let channels = array_channels(path, &name, dims, data, comps, stored_type, &placement)?;
+    let stored_type = d.stored_type();
+    let channels = array_channels(path, &name, d.dims, data, comps, stored_type, &d.placement)?;
     Ok(VolumeFile {
         path: path.to_path_buf(),
-        format: if h.version == 1 {
-            VolumeFormat::Nifti1
-        } else {
-            VolumeFormat::Nifti2
-        },
+        format: d.format(),
         encoding,
         channels,
-        units: units(h.xyzt_units),
-        warnings,
+        units: units(d.h.xyzt_units),
+        warnings: std::mem::take(&mut d.warnings),
     })
 }
 

@@ -20,14 +20,18 @@
 //!   paths and `..` are refused, as for glTF URIs. `LIST` and formatted multi-file data
 //!   are refused.
 
-use crate::decode::{ArraySink, DecodeError, Endian, Layout, SrcType};
+use crate::decode::{ArraySink, Conversion, DecodeError, Endian, Layout, SrcType};
 use crate::error::{IoError, Result};
+use crate::rows::StoredVoxels;
 use crate::source::{InputFile, check_memory, decode_error, payload_bytes};
-use crate::volume_file::{Frame, Placement, VolumeFile, VolumeFormat, array_channels};
+use crate::volume_file::{
+    Frame, Placement, VolumeFile, VolumeFileLayout, VolumeFormat, array_channels, array_layouts,
+};
 use glam::{Mat3, UVec3, Vec3};
 use mdwt_core::ScalarType;
 use std::collections::HashMap;
 use std::path::{Component, Path, PathBuf};
+use std::sync::Arc;
 
 /// Longest header read before giving up on finding its end.
 const MAX_HEADER: usize = 1 << 20;
@@ -226,14 +230,38 @@ fn load_input(input: InputFile) -> Result<VolumeFile> {
     load_file(input).map_err(|e| crate::error::in_file(&path, e))
 }
 
-fn load_file(mut input: InputFile) -> Result<VolumeFile> {
+/// What an NRRD header says of its voxels and their placement: the part of loading
+/// that reading by offset ([`open`]) shares with the whole-file load.
+struct Described {
+    src: SrcType,
+    endian: Endian,
+    encoding: String,
+    comps: usize,
+    count: usize,
+    dims: UVec3,
+    layout: Layout,
+    payload: u64,
+    out_bytes: u64,
+    placement: Placement,
+    /// The file holding the payload (the header's own, or its `data file`).
+    data_in: InputFile,
+    data_name: PathBuf,
+    detached: bool,
+    /// Where the payload starts, `line skip` applied (not yet `byte skip`).
+    offset: u64,
+    byte_skip: i64,
+    units: Option<String>,
+    warnings: Vec<String>,
+}
+
+fn describe(mut input: InputFile) -> Result<Described> {
     let path = input.path.clone();
     let path = path.as_path();
     let head = input.prefix(MAX_HEADER)?;
     let h = parse_header(path, &head, input.len)?;
     let get = |k: &str| h.fields.get(k).map(String::as_str);
     let need = |k: &str| get(k).ok_or_else(|| bad(path, format!("the header has no `{k}` field")));
-    let mut warnings = Vec::new();
+    let warnings = Vec::new();
 
     let d: usize = need("dimension")?
         .parse()
@@ -424,7 +452,7 @@ fn load_file(mut input: InputFile) -> Result<VolumeFile> {
     };
 
     // Where the payload is.
-    let (mut data_in, data_name, detached) = match get("data file").or(get("datafile")) {
+    let (data_in, data_name, detached) = match get("data file").or(get("datafile")) {
         Some(name) => {
             if name.starts_with("LIST") || name.split_whitespace().count() > 1 {
                 return Err(bad(
@@ -477,44 +505,156 @@ fn load_file(mut input: InputFile) -> Result<VolumeFile> {
             skipped += 1;
         }
     }
-    let remaining = |offset: u64, len: u64| len.saturating_sub(offset);
-    let truncated = |name: &Path, have: u64| {
-        bad(
-            name,
-            format!(
-                "the header promises {payload} bytes of voxels but the data has only {have} bytes (truncated file or wrong sizes)"
-            ),
-        )
-    };
+    let dims = UVec3::new(grid[0] as u32, grid[1] as u32, grid[2] as u32);
+    let units = get("space units")
+        .map(|u| {
+            u.replace('"', "")
+                .split_whitespace()
+                .next()
+                .unwrap_or("")
+                .to_string()
+        })
+        .filter(|u| !u.is_empty());
+    Ok(Described {
+        src,
+        endian,
+        encoding,
+        comps,
+        count,
+        dims,
+        layout,
+        payload,
+        out_bytes,
+        placement,
+        data_in,
+        data_name,
+        detached,
+        offset,
+        byte_skip,
+        units,
+        warnings,
+    })
+}
+
+/// The payload of `payload` bytes is cut short: `have` bytes in `name`.
+fn truncated(name: &Path, payload: u64, have: u64) -> IoError {
+    bad(
+        name,
+        format!(
+            "the header promises {payload} bytes of voxels but the data has only {have} bytes (truncated file or wrong sizes)"
+        ),
+    )
+}
+
+impl Described {
+    fn truncated(&self, have: u64) -> IoError {
+        truncated(&self.data_name, self.payload, have)
+    }
+
+    /// The offset of the voxels of a `raw` encoding (`byte skip` applied), checked to
+    /// lie inside the data file; trailing bytes get a warning.
+    fn raw_offset(&mut self, path: &Path) -> Result<u64> {
+        let (payload, len) = (self.payload, self.data_in.len);
+        let offset = if self.byte_skip == -1 {
+            if len < payload {
+                return Err(self.truncated(len));
+            }
+            len - payload
+        } else if self.byte_skip < -1 {
+            return Err(bad(
+                path,
+                format!("byte skip {} is not -1 or a byte count", self.byte_skip),
+            ));
+        } else {
+            self.offset.saturating_add(self.byte_skip as u64)
+        };
+        let have = len.saturating_sub(offset);
+        if have < payload {
+            return Err(self.truncated(have));
+        }
+        if have > payload {
+            self.warnings.push(format!(
+                "{}: {} bytes after the voxels are ignored",
+                self.data_name.display(),
+                have - payload
+            ));
+        }
+        Ok(offset)
+    }
+
+    fn stored_type(&self) -> Option<String> {
+        (!self.src.is_native()).then(|| self.src.name().to_string())
+    }
+}
+
+/// Opens an NRRD file for reading by offset: `encoding: raw` keeps its voxels in the
+/// file (see [`crate::rows`]); the other encodings are loaded whole.
+pub(crate) fn open(path: &Path) -> Result<VolumeFileLayout> {
+    let input = InputFile::open(path)?;
+    let mut d = describe(input).map_err(|e| crate::error::in_file(path, e))?;
+    if d.encoding != "raw" {
+        let why = format!(
+            "NRRD with `encoding: {}` is loaded whole (only `raw` voxels lie at a known offset)",
+            d.encoding
+        );
+        drop(d);
+        return Ok(VolumeFileLayout::loaded(load(path)?, why));
+    }
+    let offset = d
+        .raw_offset(path)
+        .map_err(|e| crate::error::in_file(path, e))?;
+    let voxels = Arc::new(StoredVoxels {
+        data_path: d.data_name.clone(),
+        offset,
+        dims: d.dims,
+        comps: d.comps,
+        layout: d.layout,
+        conversion: Conversion {
+            src: d.src,
+            endian: d.endian,
+            scale: None,
+        },
+    });
+    let name = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let stored_type = d.stored_type();
+    Ok(VolumeFileLayout {
+        path: path.to_path_buf(),
+        format: VolumeFormat::Nrrd,
+        channels: array_layouts(&name, voxels, stored_type, &d.placement),
+        warnings: d.warnings,
+        loaded_whole: None,
+    })
+}
+
+fn load_file(input: InputFile) -> Result<VolumeFile> {
+    let path = input.path.clone();
+    let path = path.as_path();
+    let mut d = describe(input)?;
+    let (src, endian, comps, count, layout, payload, out_bytes, byte_skip) = (
+        d.src,
+        d.endian,
+        d.comps,
+        d.count,
+        d.layout,
+        d.payload,
+        d.out_bytes,
+        d.byte_skip,
+    );
+    let encoding = d.encoding.clone();
+    let data_name = d.data_name.clone();
+    let detached = d.detached;
+    let mut offset = d.offset;
     check_memory(path, out_bytes)?;
     let sink_for = || ArraySink::new(src, endian, comps, count, layout, None);
     let mut mapped = false;
+    let remaining = |offset: u64, len: u64| len.saturating_sub(offset);
     let (data, enc_text) = match encoding.as_str() {
         "raw" => {
-            if byte_skip == -1 {
-                if data_in.len < payload {
-                    return Err(truncated(&data_name, data_in.len));
-                }
-                offset = data_in.len - payload;
-            } else if byte_skip < -1 {
-                return Err(bad(
-                    path,
-                    format!("byte skip {byte_skip} is not -1 or a byte count"),
-                ));
-            } else {
-                offset += byte_skip as u64;
-            }
-            let have = remaining(offset, data_in.len);
-            if have < payload {
-                return Err(truncated(&data_name, have));
-            }
-            if have > payload {
-                warnings.push(format!(
-                    "{}: {} bytes after the voxels are ignored",
-                    data_name.display(),
-                    have - payload
-                ));
-            }
+            offset = d.raw_offset(path)?;
+            let data_in = &mut d.data_in;
             let data = match src {
                 SrcType::Spec(ty) if layout == Layout::Planar => {
                     if offset % ty.size() as u64 == 0 && !(endian.needs_swap() && ty.size() > 1) {
@@ -531,6 +671,7 @@ fn load_file(mut input: InputFile) -> Result<VolumeFile> {
             (data, "raw")
         }
         "gzip" | "gz" => {
+            let data_in = &mut d.data_in;
             let have = remaining(offset, data_in.len);
             let skip = u64::try_from(byte_skip)
                 .map_err(|_| bad(path, "byte skip -1 is only allowed with raw encoding"))?;
@@ -551,7 +692,7 @@ fn load_file(mut input: InputFile) -> Result<VolumeFile> {
                 let n = std::io::copy(&mut (&mut dec).take(skip), &mut std::io::sink())
                     .map_err(|e| bad(&data_name, format!("gzip data: {e}")))?;
                 if n < skip {
-                    return Err(truncated(&data_name, 0));
+                    return Err(truncated(&data_name, payload, 0));
                 }
             }
             let mut sink = sink_for();
@@ -565,12 +706,12 @@ fn load_file(mut input: InputFile) -> Result<VolumeFile> {
             )
         }
         "ascii" | "text" | "txt" | "hex" => {
-            let map = data_in.map()?;
+            let map = d.data_in.map()?;
             let text = map.bytes().get(offset as usize..).unwrap_or(&[]);
             let values = (comps * count) as u64;
             // Two hex digits a byte; a text value takes a character and a separator.
             if encoding == "hex" && (text.len() as u64) < payload * 2 {
-                return Err(truncated(&data_name, text.len() as u64 / 2));
+                return Err(truncated(&data_name, payload, text.len() as u64 / 2));
             }
             if encoding != "hex" && values > (text.len() as u64).div_ceil(2) {
                 return Err(bad(
@@ -604,9 +745,9 @@ fn load_file(mut input: InputFile) -> Result<VolumeFile> {
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let dims = UVec3::new(grid[0] as u32, grid[1] as u32, grid[2] as u32);
-    let stored_type = (!src.is_native()).then(|| src.name().to_string());
-    let channels = array_channels(path, &name, dims, data, comps, stored_type, &placement)?;
+    let dims = d.dims;
+    let stored_type = d.stored_type();
+    let channels = array_channels(path, &name, dims, data, comps, stored_type, &d.placement)?;
     let endian_text = if src.size() > 1 && enc_text != "ascii" {
         match endian {
             Endian::Little => ", little-endian",
@@ -628,16 +769,8 @@ fn load_file(mut input: InputFile) -> Result<VolumeFile> {
             }
         ),
         channels,
-        units: get("space units")
-            .map(|u| {
-                u.replace('"', "")
-                    .split_whitespace()
-                    .next()
-                    .unwrap_or("")
-                    .to_string()
-            })
-            .filter(|u| !u.is_empty()),
-        warnings,
+        units: d.units,
+        warnings: d.warnings,
     })
 }
 

@@ -225,103 +225,6 @@ pub fn write_raw(path: &Path, data: &VoxelData) -> Result<()> {
         .map_err(|e| IoError::file(path, e))
 }
 
-/// A raw file opened for reading parts of it by offset, without mapping or reading the
-/// rest: how a process of a distributed render reads only its brick (SPEC section 9).
-#[derive(Debug)]
-pub struct RawRows {
-    path: PathBuf,
-    file: File,
-    layout: RawLayout,
-}
-
-impl RawRows {
-    /// Opens `path` with the layout `opts` and its name give; its length must be what
-    /// the layout needs.
-    pub fn open(path: &Path, opts: &RawOptions) -> Result<Self> {
-        let layout = resolve_layout(path, opts)?;
-        let RawLayout { dims, scalar_type } = layout;
-        let count = voxel_count(dims).map_err(|source| IoError::BadDims {
-            path: path.to_path_buf(),
-            source,
-        })? as u64;
-        let bytes = count
-            .checked_mul(scalar_type.size() as u64)
-            .ok_or_else(|| IoError::Overflow {
-                path: path.to_path_buf(),
-                dims,
-                scalar_type,
-            })?;
-        let file = File::open(path).map_err(|e| IoError::file(path, e))?;
-        let len = file.metadata().map_err(|e| IoError::file(path, e))?.len();
-        if len != bytes {
-            return Err(IoError::SizeMismatch {
-                path: path.to_path_buf(),
-                actual: len,
-                expected: bytes,
-                dims,
-                scalar_type,
-            });
-        }
-        Ok(Self {
-            path: path.to_path_buf(),
-            file,
-            layout,
-        })
-    }
-
-    /// The file's path.
-    pub fn path(&self) -> &Path {
-        &self.path
-    }
-
-    /// Its layout.
-    pub fn layout(&self) -> RawLayout {
-        self.layout
-    }
-
-    /// The channel name (as [`load_raw_channel`] names it).
-    pub fn channel_name(&self) -> String {
-        channel_name(&self.path)
-    }
-
-    /// Fills `out` (whole voxels, little-endian as stored) with the voxels from
-    /// `(x0, y, z)` on in file order (x fastest; a run may go on into the next rows).
-    pub fn read_voxels(&self, x0: u32, y: u32, z: u32, out: &mut [u8]) -> Result<()> {
-        let d = self.layout.dims;
-        let size = self.layout.scalar_type.size();
-        let n = (out.len() / size) as u64;
-        let voxel = x0 as u64 + d.x as u64 * (y as u64 + d.y as u64 * z as u64);
-        let total = d.as_u64vec3().element_product();
-        if out.len() % size != 0 || x0 >= d.x || y >= d.y || z >= d.z || voxel + n > total {
-            return Err(IoError::Invalid {
-                origin: self.path.display().to_string(),
-                problem: format!("{n} voxels from ({x0}, {y}, {z}) on pass the end of the grid"),
-            });
-        }
-        read_at(&self.file, out, voxel * size as u64).map_err(|e| IoError::file(&self.path, e))
-    }
-}
-
-#[cfg(unix)]
-fn read_at(file: &File, out: &mut [u8], offset: u64) -> std::io::Result<()> {
-    std::os::unix::fs::FileExt::read_exact_at(file, out, offset)
-}
-
-#[cfg(windows)]
-fn read_at(file: &File, mut out: &mut [u8], mut offset: u64) -> std::io::Result<()> {
-    use std::os::windows::fs::FileExt;
-    while !out.is_empty() {
-        match file.seek_read(out, offset)? {
-            0 => return Err(std::io::ErrorKind::UnexpectedEof.into()),
-            n => {
-                out = &mut out[n..];
-                offset += n as u64;
-            }
-        }
-    }
-    Ok(())
-}
-
 /// Refuses loads larger than the available memory (`available`, from
 /// [`mdwt_core::memory::available`]): an absurd size must be an error, not an allocation
 /// failure that aborts the process.
@@ -429,8 +332,8 @@ mod tests {
             let data = sample_data(t, 5 * 3 * 4);
             let path = dir.path().join(format!("v_5x3x4_{}.raw", t.name()));
             write_raw(&path, &data).unwrap();
-            let rows = RawRows::open(&path, &RawOptions::default()).unwrap();
-            assert_eq!(rows.channel_name(), "v");
+            let rows = crate::rows::FileRows::raw(&path, &RawOptions::default()).unwrap();
+            assert_eq!(rows.name(), "v");
             let bytes = data.to_le_bytes();
             let size = t.size();
             let mut out = vec![0u8; 3 * size];
@@ -451,7 +354,7 @@ mod tests {
         let path = dir.path().join("w_4x4x4_uint8.raw");
         std::fs::write(&path, [0u8; 63]).unwrap();
         assert!(matches!(
-            RawRows::open(&path, &RawOptions::default()),
+            crate::rows::FileRows::raw(&path, &RawOptions::default()),
             Err(IoError::SizeMismatch { .. })
         ));
     }

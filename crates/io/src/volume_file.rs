@@ -33,8 +33,9 @@
 
 use crate::error::{IoError, Result};
 use crate::raw::{RawOptions, load_raw_channel};
+use crate::rows::StoredVoxels;
 use glam::{Affine3A, Mat3, UVec3, Vec3};
-use mdwt_core::{Channel, Volume, VoxelData};
+use mdwt_core::{Channel, ScalarType, Volume, VoxelData};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -267,27 +268,70 @@ impl VolumeFile {
     /// The channels that `array` (by name) and `component` select: all without a
     /// selection; a name or index that matches nothing is an error listing what exists.
     pub fn select(&self, array: Option<&str>, component: Option<u32>) -> Result<Vec<&FileChannel>> {
-        let chosen: Vec<&FileChannel> = self
-            .channels
-            .iter()
-            .filter(|c| array.is_none_or(|a| c.array == a))
-            .filter(|c| component.is_none_or(|k| c.component == k))
-            .collect();
-        if chosen.is_empty() {
-            let list: Vec<String> = self.channels.iter().map(channel_label).collect();
-            let what = match (array, component) {
-                (Some(a), Some(k)) => format!("array `{a}` component {k}"),
-                (Some(a), None) => format!("array `{a}`"),
-                (None, Some(k)) => format!("component {k}"),
-                (None, None) => "a channel".into(),
-            };
-            return Err(IoError::Invalid {
-                origin: self.path.display().to_string(),
-                problem: format!("has no {what} (it has: {})", list.join(", ")),
-            });
-        }
-        Ok(chosen)
+        let metas: Vec<ChannelMeta> = self.channels.iter().map(FileChannel::meta).collect();
+        let chosen = select_in(&self.path, &metas, array, component)?;
+        Ok(chosen.into_iter().map(|i| &self.channels[i]).collect())
     }
+}
+
+/// What selection and placement need of a channel, loaded or opened by offset.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct ChannelMeta<'a> {
+    pub array: &'a str,
+    pub component: u32,
+    pub components: u32,
+    pub dims: UVec3,
+    pub placement: &'a Placement,
+}
+
+impl ChannelMeta<'_> {
+    fn label(&self) -> String {
+        if self.components > 1 {
+            format!("{}[{}]", self.array, self.component)
+        } else {
+            self.array.to_string()
+        }
+    }
+}
+
+impl FileChannel {
+    pub(crate) fn meta(&self) -> ChannelMeta<'_> {
+        ChannelMeta {
+            array: &self.array,
+            component: self.component,
+            components: self.components,
+            dims: self.channel.dims(),
+            placement: &self.placement,
+        }
+    }
+}
+
+/// The indices of the channels of the file `path` (`metas`) that `array` and
+/// `component` select (see [`VolumeFile::select`]).
+pub(crate) fn select_in(
+    path: &Path,
+    metas: &[ChannelMeta],
+    array: Option<&str>,
+    component: Option<u32>,
+) -> Result<Vec<usize>> {
+    let chosen: Vec<usize> = (0..metas.len())
+        .filter(|&i| array.is_none_or(|a| metas[i].array == a))
+        .filter(|&i| component.is_none_or(|k| metas[i].component == k))
+        .collect();
+    if chosen.is_empty() {
+        let list: Vec<String> = metas.iter().map(ChannelMeta::label).collect();
+        let what = match (array, component) {
+            (Some(a), Some(k)) => format!("array `{a}` component {k}"),
+            (Some(a), None) => format!("array `{a}`"),
+            (None, Some(k)) => format!("component {k}"),
+            (None, None) => "a channel".into(),
+        };
+        return Err(IoError::Invalid {
+            origin: path.display().to_string(),
+            problem: format!("has no {what} (it has: {})", list.join(", ")),
+        });
+    }
+    Ok(chosen)
 }
 
 /// `name` for a scalar array, `name[k]` for component `k` of a multi-component one.
@@ -369,10 +413,8 @@ pub fn is_volume_file_name(path: &Path) -> bool {
     ext == "raw" || format_of_extension(&ext).is_some()
 }
 
-/// Loads any supported volume file. `raw` gives the layout of raw files (and of
-/// files with no recognised header when both dims and type are set). Raw files get
-/// unit spacing; see [`volume_from_files`] for `--spacing`.
-pub fn load_volume_file(path: &Path, raw: &RawOptions) -> Result<VolumeFile> {
+/// The format of the file `path`, by content, then name (see [`load_volume_file`]).
+fn format_of(path: &Path, raw: &RawOptions) -> Result<VolumeFormat> {
     let mut file = crate::source::InputFile::open(path)?;
     let head = file.prefix(1024)?;
     let ext = extension(path);
@@ -405,7 +447,14 @@ pub fn load_volume_file(path: &Path, raw: &RawOptions) -> Result<VolumeFile> {
             }
         },
     };
-    drop(file);
+    Ok(format)
+}
+
+/// Loads any supported volume file. `raw` gives the layout of raw files (and of
+/// files with no recognised header when both dims and type are set). Raw files get
+/// unit spacing; see [`volume_from_files`] for `--spacing`.
+pub fn load_volume_file(path: &Path, raw: &RawOptions) -> Result<VolumeFile> {
+    let format = format_of(path, raw)?;
     match format {
         VolumeFormat::Raw => {
             let channel = load_raw_channel(path, raw)?;
@@ -460,16 +509,43 @@ pub fn volume_from_files(
     files: &[(&VolumeFile, Vec<&FileChannel>)],
     spacing: Option<Vec3>,
 ) -> Result<PlacedVolume> {
+    let metas: Vec<(&Path, Vec<ChannelMeta>)> = files
+        .iter()
+        .map(|(f, chosen)| (f.path.as_path(), chosen.iter().map(|c| c.meta()).collect()))
+        .collect();
+    let (placement, dims, first, warnings) = place(&metas, spacing)?;
+    let channels = files
+        .iter()
+        .flat_map(|(_, chosen)| chosen.iter().map(|c| c.channel.clone()))
+        .collect();
+    let volume =
+        Volume::new(dims, placement.spacing, channels).map_err(|source| IoError::Volume {
+            origin: first.display().to_string(),
+            source,
+        })?;
+    Ok(PlacedVolume {
+        volume,
+        transform: placement.local_to_world(),
+        placement,
+        warnings,
+    })
+}
+
+/// The placement, dims and first file of one volume of the chosen channels of
+/// `files` (in order), and the warnings [`volume_from_files`] describes.
+fn place<'a>(
+    files: &[(&'a Path, Vec<ChannelMeta>)],
+    spacing: Option<Vec3>,
+) -> Result<(Placement, UVec3, &'a Path, Vec<String>)> {
     let mut warnings = Vec::new();
-    let mut first: Option<(&VolumeFile, &FileChannel)> = None;
-    let mut channels = Vec::new();
-    for (file, chosen) in files {
+    let mut first: Option<(&Path, ChannelMeta)> = None;
+    for (path, chosen) in files {
         if let (Some(s), Some(c)) = (spacing, chosen.first()) {
             if c.placement.spacing_in_file && c.placement.spacing != s {
                 let f = c.placement.spacing;
                 warnings.push(format!(
                     "{}: spacing {} x {} x {} replaces the file's {} x {} x {}",
-                    file.path.display(),
+                    path.display(),
                     s.x,
                     s.y,
                     s.z,
@@ -481,32 +557,33 @@ pub fn volume_from_files(
         }
         for c in chosen {
             match first {
-                None => first = Some((file, c)),
-                Some((f0, c0)) => {
-                    let (d0, d) = (c0.channel.dims(), c.channel.dims());
+                None => first = Some((path, *c)),
+                Some((p0, c0)) => {
+                    let (d0, d) = (c0.dims, c.dims);
                     if d != d0 {
                         return Err(IoError::Invalid {
-                            origin: file.path.display().to_string(),
+                            origin: path.display().to_string(),
                             problem: format!(
                                 "channel `{}` is {} but `{}` of {} is {}; all channels of a \
                                  volume share dimensions",
-                                channel_label(c),
+                                c.label(),
                                 crate::error::dims_text(d),
-                                channel_label(c0),
-                                f0.path.display(),
+                                c0.label(),
+                                p0.display(),
                                 crate::error::dims_text(d0)
                             ),
                         });
                     }
-                    let p0 = spacing.map_or(c0.placement.clone(), |s| c0.placement.with_spacing(s));
-                    let p = spacing.map_or(c.placement.clone(), |s| c.placement.with_spacing(s));
-                    if !p.agrees_with(&p0, d) && !std::ptr::eq(*file, f0) {
+                    let pl0 =
+                        spacing.map_or(c0.placement.clone(), |s| c0.placement.with_spacing(s));
+                    let pl = spacing.map_or(c.placement.clone(), |s| c.placement.with_spacing(s));
+                    if !pl.agrees_with(&pl0, d) && *path != p0 {
                         let w = format!(
                             "{}: placement differs from {} ({} vs {}); the first file's is used",
-                            file.path.display(),
-                            f0.path.display(),
-                            p.describe(),
-                            p0.describe()
+                            path.display(),
+                            p0.display(),
+                            pl.describe(),
+                            pl0.describe()
                         );
                         if !warnings.contains(&w) {
                             warnings.push(w);
@@ -514,24 +591,227 @@ pub fn volume_from_files(
                     }
                 }
             }
-            channels.push(c.channel.clone());
         }
     }
-    let Some((f0, c0)) = first else {
+    let Some((p0, c0)) = first else {
         return Err(IoError::Volume {
             origin: "volume".into(),
             source: mdwt_core::VolumeError::NoChannels,
         });
     };
     let placement = spacing.map_or(c0.placement.clone(), |s| c0.placement.with_spacing(s));
-    let volume = Volume::new(c0.channel.dims(), placement.spacing, channels).map_err(|source| {
-        IoError::Volume {
-            origin: f0.path.display().to_string(),
-            source,
+    Ok((placement, c0.dims, p0, warnings))
+}
+
+/// Where the voxels of a channel of a file opened by offset come from.
+#[derive(Clone, Debug)]
+pub enum ChannelVoxels {
+    /// Stored uncompressed: channel `index` of `voxels`, read by offset.
+    Stored {
+        /// Where the file keeps them.
+        voxels: Arc<StoredVoxels>,
+        /// Which of its channels.
+        index: usize,
+    },
+    /// Loaded whole (a format that does not allow reading by offset).
+    Loaded(Arc<Channel>),
+}
+
+/// One channel of a file opened by offset: what [`FileChannel`] says of it, with its
+/// voxels left in the file where the format allows.
+#[derive(Clone, Debug)]
+pub struct ChannelLayout {
+    /// The channel's name, as the whole-file load names it.
+    pub name: String,
+    /// Voxels along x, y and z.
+    pub dims: UVec3,
+    /// The type the values are kept in.
+    pub scalar_type: ScalarType,
+    /// Where its voxels are.
+    pub voxels: ChannelVoxels,
+    /// As [`FileChannel::array`].
+    pub array: String,
+    /// As [`FileChannel::component`].
+    pub component: u32,
+    /// As [`FileChannel::components`].
+    pub components: u32,
+    /// As [`FileChannel::stored_type`].
+    pub stored_type: Option<String>,
+    /// As [`FileChannel::placement`].
+    pub placement: Placement,
+}
+
+impl ChannelLayout {
+    fn meta(&self) -> ChannelMeta<'_> {
+        ChannelMeta {
+            array: &self.array,
+            component: self.component,
+            components: self.components,
+            dims: self.dims,
+            placement: &self.placement,
         }
-    })?;
-    Ok(PlacedVolume {
-        volume,
+    }
+
+    /// A channel already loaded.
+    pub fn loaded(c: &FileChannel) -> Self {
+        Self {
+            name: c.channel.name().to_string(),
+            dims: c.channel.dims(),
+            scalar_type: c.channel.data().scalar_type(),
+            voxels: ChannelVoxels::Loaded(c.channel.clone()),
+            array: c.array.clone(),
+            component: c.component,
+            components: c.components,
+            stored_type: c.stored_type.clone(),
+            placement: c.placement.clone(),
+        }
+    }
+}
+
+/// A volume file opened for reading its voxels by offset ([`open_volume_file`]): its
+/// channels as [`load_volume_file`] gives them, without reading their voxels where
+/// the format stores them uncompressed at a known offset.
+#[derive(Clone, Debug)]
+pub struct VolumeFileLayout {
+    /// The file.
+    pub path: PathBuf,
+    /// Its format.
+    pub format: VolumeFormat,
+    /// Its channels, in file order.
+    pub channels: Vec<ChannelLayout>,
+    /// As [`VolumeFile::warnings`].
+    pub warnings: Vec<String>,
+    /// Why the voxels were loaded whole, `None` where they are read by offset.
+    pub loaded_whole: Option<String>,
+}
+
+impl VolumeFileLayout {
+    /// A file loaded whole, for the reason `why`.
+    pub fn loaded(file: VolumeFile, why: impl Into<String>) -> Self {
+        Self {
+            channels: file.channels.iter().map(ChannelLayout::loaded).collect(),
+            path: file.path,
+            format: file.format,
+            warnings: file.warnings,
+            loaded_whole: Some(why.into()),
+        }
+    }
+
+    /// The channels that `array` and `component` select (see [`VolumeFile::select`]).
+    pub fn select(
+        &self,
+        array: Option<&str>,
+        component: Option<u32>,
+    ) -> Result<Vec<&ChannelLayout>> {
+        let metas: Vec<ChannelMeta> = self.channels.iter().map(ChannelLayout::meta).collect();
+        let chosen = select_in(&self.path, &metas, array, component)?;
+        Ok(chosen.into_iter().map(|i| &self.channels[i]).collect())
+    }
+}
+
+/// The channels of one array of a file opened by offset (as [`array_channels`] makes
+/// them of a loaded file): component `c` is channel `c` of `voxels`.
+pub(crate) fn array_layouts(
+    array: &str,
+    voxels: Arc<StoredVoxels>,
+    stored_type: Option<String>,
+    placement: &Placement,
+) -> Vec<ChannelLayout> {
+    let components = voxels.comps;
+    (0..components)
+        .map(|c| ChannelLayout {
+            name: if components > 1 {
+                format!("{array}[{c}]")
+            } else {
+                array.to_string()
+            },
+            dims: voxels.dims,
+            scalar_type: voxels.conversion.out_type(),
+            voxels: ChannelVoxels::Stored {
+                voxels: voxels.clone(),
+                index: c,
+            },
+            array: array.to_string(),
+            component: c as u32,
+            components: components as u32,
+            stored_type: stored_type.clone(),
+            placement: placement.clone(),
+        })
+        .collect()
+}
+
+/// Opens any supported volume file for reading its voxels by offset: raw files,
+/// uncompressed NIfTI (`.nii`, `.hdr`/`.img`) and NRRD with `encoding: raw` are read
+/// by offset (the same header code as [`load_volume_file`] decides where and how);
+/// compressed and text encodings, VTK and TIFF are loaded whole, and
+/// [`VolumeFileLayout::loaded_whole`] says why.
+pub fn open_volume_file(path: &Path, raw: &RawOptions) -> Result<VolumeFileLayout> {
+    let format = format_of(path, raw)?;
+    match format {
+        VolumeFormat::Raw => {
+            let voxels = Arc::new(StoredVoxels::raw(path, raw)?);
+            let name = crate::raw::channel_name(path);
+            Ok(VolumeFileLayout {
+                path: path.to_path_buf(),
+                format,
+                channels: array_layouts(&name, voxels, None, &Placement::local(Vec3::ONE)),
+                warnings: Vec::new(),
+                loaded_whole: None,
+            })
+        }
+        VolumeFormat::Nifti1 | VolumeFormat::Nifti2 => crate::nifti::open(path),
+        VolumeFormat::Nrrd => crate::nrrd::open(path),
+        VolumeFormat::VtkXml | VolumeFormat::VtkLegacy => Ok(VolumeFileLayout::loaded(
+            load_volume_file(path, raw)?,
+            "VTK files are loaded whole (their arrays are parsed in order, and the binary ones are base64 text, compressed blocks or behind variable-length headers)",
+        )),
+        VolumeFormat::Tiff => Ok(VolumeFileLayout::loaded(
+            load_volume_file(path, raw)?,
+            "TIFF stacks are loaded whole (strips and tiles, compressed or not, are decoded per page)",
+        )),
+    }
+}
+
+/// The channels of a file-opened-by-offset volume, placed as [`volume_from_files`]
+/// places the loaded ones.
+#[derive(Clone, Debug)]
+pub struct PlacedLayout {
+    /// Voxels along x, y and z.
+    pub dims: UVec3,
+    /// The channels, in order.
+    pub channels: Vec<ChannelLayout>,
+    /// The instance transform (local box → world).
+    pub transform: Affine3A,
+    /// The placement used.
+    pub placement: Placement,
+    /// Placement disagreements and overridden spacings.
+    pub warnings: Vec<String>,
+}
+
+/// One volume from the chosen channels of files opened by offset, placed exactly as
+/// [`volume_from_files`] places the same files loaded whole (same checks, same
+/// warnings).
+pub fn layout_from_files(
+    files: &[(&VolumeFileLayout, Vec<&ChannelLayout>)],
+    spacing: Option<Vec3>,
+) -> Result<PlacedLayout> {
+    let metas: Vec<(&Path, Vec<ChannelMeta>)> = files
+        .iter()
+        .map(|(f, chosen)| (f.path.as_path(), chosen.iter().map(|c| c.meta()).collect()))
+        .collect();
+    let (placement, dims, first, warnings) = place(&metas, spacing)?;
+    if !(placement.spacing.is_finite() && placement.spacing.min_element() > 0.0) {
+        return Err(IoError::Volume {
+            origin: first.display().to_string(),
+            source: mdwt_core::VolumeError::BadSpacing(placement.spacing.to_array()),
+        });
+    }
+    Ok(PlacedLayout {
+        dims,
+        channels: files
+            .iter()
+            .flat_map(|(_, chosen)| chosen.iter().map(|&c| c.clone()))
+            .collect(),
         transform: placement.local_to_world(),
         placement,
         warnings,

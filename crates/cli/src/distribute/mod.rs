@@ -1,8 +1,8 @@
 //! `--distribute` (SPEC section 9): one image from the ranks of `mpirun`. What is
 //! exchanged and why it is exact is `mdwt_integrator`'s (its `render::distributed`
 //! and `brick` modules); this module gets the inputs to every rank, each rank only
-//! the voxels of its bricks where the file format lets it (raw files are read by
-//! offset), and carries the messages over MPI (the `mpi` module, behind the `mpi`
+//! the voxels of its bricks where the file format lets it (raw files, uncompressed
+//! NIfTI and raw NRRD are read by offset), and carries the messages over MPI (the `mpi` module, behind the `mpi`
 //! feature). `mdwt info --distribute bricks --ranks P` uses the same layout code
 //! without MPI.
 
@@ -15,12 +15,14 @@ mod mpi;
 use crate::CliError;
 use crate::args::{RenderArgs, ViewArgs, VolumeArgs};
 use crate::input;
-use glam::{Affine3A, UVec3, Vec3};
+use glam::UVec3;
 use mdwt_core::{BakedTf, ScalarType, Scene, TransferFunction};
 use mdwt_integrator::brick::{
     BrickLayout, ChannelRows, Occupancy, VoxelRows, WholeVolume, scan_slab, slab_cells,
 };
-use mdwt_io::volume_file::extension;
+use mdwt_io::volume_file::{
+    ChannelLayout, ChannelVoxels, VolumeFormat, extension, layout_from_files, open_volume_file,
+};
 use std::process::ExitCode;
 
 /// How the ranks share the render.
@@ -118,27 +120,35 @@ impl BrickSource {
     }
 }
 
-/// A raw file as [`VoxelRows`], read by offset.
-struct RawChannel {
-    rows: mdwt_io::RawRows,
-    name: String,
-}
+/// A channel of a file as [`VoxelRows`], read by offset.
+struct OffsetRows(mdwt_io::FileRows);
 
-impl VoxelRows for RawChannel {
+impl VoxelRows for OffsetRows {
     fn name(&self) -> &str {
-        &self.name
+        self.0.name()
     }
     fn dims(&self) -> UVec3 {
-        self.rows.layout().dims
+        self.0.dims()
     }
     fn scalar_type(&self) -> ScalarType {
-        self.rows.layout().scalar_type
+        self.0.scalar_type()
     }
     fn read_voxels(&self, x0: u32, y: u32, z: u32, out: &mut [u8]) -> Result<(), String> {
-        self.rows
-            .read_voxels(x0, y, z, out)
-            .map_err(|e| e.to_string())
+        self.0.read_voxels(x0, y, z, out).map_err(|e| e.to_string())
     }
+}
+
+/// A channel of a file opened by offset as [`VoxelRows`]: its file opened for reading
+/// by offset, or its voxels in memory where the format had them loaded whole.
+fn rows_of(c: &ChannelLayout) -> Result<Box<dyn VoxelRows>, CliError> {
+    Ok(match &c.voxels {
+        ChannelVoxels::Stored { voxels, index } => Box::new(OffsetRows(mdwt_io::FileRows::open(
+            voxels.clone(),
+            *index,
+            &c.name,
+        )?)),
+        ChannelVoxels::Loaded(channel) => Box::new(ChannelRows(channel.clone())),
+    })
 }
 
 /// The input of a `bricks` render: the scene without its volumes (surfaces, lights,
@@ -152,106 +162,247 @@ pub struct BrickInput {
     pub label: String,
     /// Warnings from loading.
     pub warnings: Vec<String>,
-    /// Whether every source is read by offset (each rank reads only its part).
-    pub by_offset: bool,
+    /// The inputs every rank loaded whole before cutting its bricks, each with the
+    /// reason; empty when every voxel is read by offset (each rank reads only its
+    /// part).
+    pub loaded_whole: Vec<String>,
 }
 
-/// Opens the input of a `bricks` render. Raw volume files are opened without reading
-/// a voxel (each rank reads its slab for the layout, then its brick); scenes,
-/// manifests and the other formats are loaded whole, as far as their formats allow
-/// nothing else, and their bricks copied out (the whole volume is freed before the
-/// render starts).
+/// Opens the input of a `bricks` render. Volume files and manifests whose channels
+/// are stored uncompressed at a known offset (raw, `.nii`, `.hdr`/`.img`, NRRD
+/// `encoding: raw`) are opened without reading a voxel (each rank reads its slab for
+/// the layout, then its brick); compressed and text encodings, VTK and TIFF files are
+/// loaded whole, and so are glTF scenes, and their bricks copied out (the whole
+/// volume is freed before the render starts). The volume and its placement are those
+/// of the single-process load: the same header code and placement rules
+/// ([`mdwt_io::volume_file::open_volume_file`]).
 pub fn brick_input(volume: &VolumeArgs, view: &ViewArgs) -> Result<BrickInput, CliError> {
     let files = input::volume_files(volume);
     let described = volume
         .scene
         .as_ref()
-        .is_some_and(|p| input::is_gltf(p) || input::is_manifest(p));
-    if !described && !files.is_empty() && files.iter().all(|p| extension(p) == "raw") {
-        let options = crate::setup::options(volume, view)?;
-        mdwt_setup::check_view(&options)?;
-        let mut scene = Scene::default();
-        mdwt_setup::apply_view(&mut scene, &options)?;
-        let opts = mdwt_setup::raw_options(&options);
-        let rows = files
-            .iter()
-            .map(|p| mdwt_io::RawRows::open(p, &opts))
-            .collect::<Result<Vec<_>, _>>()?;
-        let dims = rows[0].layout().dims;
-        if let Some(r) = rows.iter().find(|r| r.layout().dims != dims) {
+        .filter(|p| input::is_gltf(p) || input::is_manifest(p));
+    match described {
+        None if !files.is_empty() => files_input(&files, volume, view),
+        Some(p) if files.is_empty() && input::is_manifest(p) => manifest_input(p, volume, view),
+        _ => {
+            let mut input = crate::setup::scene(volume, view)?;
+            let sources = sources_of_scene(&input.scene, view.unit_distance);
+            input.scene.instances.clear();
+            let why = match described {
+                Some(_) => "a glTF scene is loaded whole",
+                None => "the built-in demo scene is built whole",
+            };
+            Ok(BrickInput {
+                scene: input.scene,
+                sources,
+                loaded_whole: vec![format!("{} ({why})", input.label)],
+                label: input.label,
+                warnings: input.warnings,
+            })
+        }
+    }
+}
+
+/// The scene of a `bricks` render without volumes: the view options applied to an
+/// empty scene, as [`mdwt_setup::load`] applies them to a loaded one.
+fn empty_scene(options: &mdwt_setup::Options) -> Result<Scene, CliError> {
+    mdwt_setup::check_view(options)?;
+    let mut scene = Scene::default();
+    mdwt_setup::apply_view(&mut scene, options)?;
+    Ok(scene)
+}
+
+/// The files of one layout that were loaded whole, as the note names them.
+fn whole_files<'a>(files: impl IntoIterator<Item = (&'a std::path::Path, &'a str)>) -> Vec<String> {
+    files
+        .into_iter()
+        .map(|(p, why)| format!("{} ({why})", p.display()))
+        .collect()
+}
+
+/// `--volume`/`--raw` files as one brick source, with the checks, placement, TFs and
+/// warnings of the single-process load ([`mdwt_setup::read_files`] and
+/// [`mdwt_setup::scene_from_files`]).
+fn files_input(
+    files: &[std::path::PathBuf],
+    volume: &VolumeArgs,
+    view: &ViewArgs,
+) -> Result<BrickInput, CliError> {
+    let options = crate::setup::options(volume, view)?;
+    let scene = empty_scene(&options)?;
+    let opts = mdwt_setup::raw_options(&options);
+    // Raw layouts are known from names and options alone: refuse mismatched channels
+    // before anything is opened (as the single-process load does).
+    let raw: Vec<(&std::path::PathBuf, UVec3)> = files
+        .iter()
+        .filter(|p| extension(p) == "raw")
+        .map(|p| mdwt_io::raw::resolve_layout(p, &opts).map(|l| (p, l.dims)))
+        .collect::<Result<_, _>>()?;
+    if let Some(&(first, d0)) = raw.first() {
+        if let Some(&(p, d)) = raw.iter().find(|(_, d)| *d != d0) {
             return Err(mdwt_io::IoError::ChannelDims {
-                path: r.path().to_path_buf(),
-                dims: r.layout().dims,
-                first: rows[0].path().to_path_buf(),
-                first_dims: dims,
+                path: p.clone(),
+                dims: d,
+                first: first.clone(),
+                first_dims: d0,
             }
             .into());
         }
-        let spacing = volume.spacing.map_or(Vec3::ONE, Vec3::from_array);
-        if !(spacing.is_finite() && spacing.min_element() > 0.0) {
-            return Err(CliError(format!("--spacing: {spacing} must be positive")));
+    }
+    let opened = files
+        .iter()
+        .map(|p| open_volume_file(p, &opts))
+        .collect::<Result<Vec<_>, _>>()?;
+    if (opts.dims.is_some() || opts.scalar_type.is_some())
+        && opened.iter().all(|f| f.format != VolumeFormat::Raw)
+    {
+        return Err(CliError(format!(
+            "{}: --dims and --type apply to raw files; a {} file carries its own",
+            opened[0].path.display(),
+            opened[0].format.name()
+        )));
+    }
+    let spacing = match options.spacing {
+        Some(s) if !(s.is_finite() && s.min_element() > 0.0) => {
+            return Err(CliError(format!("--spacing: {s} must be positive")));
         }
-        if view.tf.len() > rows.len() {
-            return Err(CliError(format!(
-                "{}: more --tf than the {} channels of the --volume/--raw files",
-                view.tf[rows.len()],
-                rows.len()
-            )));
-        }
-        let mut warnings = Vec::new();
-        let mut tfs = Vec::with_capacity(rows.len());
-        for i in 0..rows.len() {
-            tfs.push(match options.tfs.get(i) {
-                Some(spec) => {
-                    let t = mdwt_setup::resolve_tf(spec, i, options.naming)?;
-                    warnings.extend(t.warnings);
-                    t.tf
-                }
-                // Channels without a TF get the default colour map of their index.
-                None => mdwt_core::colormap::default_for_channel(i),
-            });
-        }
-        let label = files
-            .iter()
-            .map(|p| p.display().to_string())
-            .collect::<Vec<_>>()
-            .join(", ");
-        let source = BrickSource {
-            label: label.clone(),
-            rows: rows
-                .into_iter()
-                .map(|rows| {
-                    let name = rows.channel_name();
-                    Box::new(RawChannel { rows, name }) as Box<dyn VoxelRows>
-                })
-                .collect(),
-            whole: WholeVolume {
-                dims,
-                spacing,
-                transform: Affine3A::IDENTITY,
-                value_ranges: Vec::new(),
-            },
-            tfs,
-            macrocell: volume.macrocell.unwrap_or(crate::args::DEFAULT_MACROCELL),
-            unit_distance: view.unit_distance.unwrap_or(1.0),
-        };
-        return Ok(BrickInput {
-            scene,
-            sources: vec![source],
-            label,
-            warnings,
-            by_offset: true,
+        s => s,
+    };
+    let mut warnings: Vec<String> = opened.iter().flat_map(|f| f.warnings.clone()).collect();
+    let chosen: Vec<_> = opened
+        .iter()
+        .map(|f| (f, f.channels.iter().collect::<Vec<_>>()))
+        .collect();
+    let placed = layout_from_files(&chosen, spacing)?;
+    warnings.extend(placed.warnings.iter().cloned());
+    let n = placed.channels.len();
+    if options.tfs.len() > n {
+        return Err(CliError(format!(
+            "{}: more --tf than the {n} channels of the --volume/--raw files ({} > {n})",
+            view.tf[n],
+            options.tfs.len()
+        )));
+    }
+    let mut tfs = Vec::with_capacity(n);
+    for i in 0..n {
+        tfs.push(match options.tfs.get(i) {
+            Some(spec) => {
+                let t = mdwt_setup::resolve_tf(spec, i, options.naming)?;
+                warnings.extend(t.warnings);
+                t.tf
+            }
+            // Channels without a TF get the default colour map of their index.
+            None => mdwt_core::colormap::default_for_channel(i),
         });
     }
-    let mut input = crate::setup::scene(volume, view)?;
-    let sources = sources_of_scene(&input.scene, view.unit_distance);
-    input.scene.instances.clear();
+    let label = files
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect::<Vec<_>>()
+        .join(", ");
+    let loaded_whole = whole_files(
+        opened
+            .iter()
+            .filter_map(|f| Some((f.path.as_path(), f.loaded_whole.as_deref()?))),
+    );
+    let source = BrickSource {
+        label: label.clone(),
+        rows: placed
+            .channels
+            .iter()
+            .map(rows_of)
+            .collect::<Result<_, _>>()?,
+        whole: WholeVolume {
+            dims: placed.dims,
+            spacing: placed.placement.spacing,
+            transform: placed.transform,
+            value_ranges: Vec::new(),
+        },
+        tfs,
+        macrocell: volume.macrocell.unwrap_or(crate::args::DEFAULT_MACROCELL),
+        unit_distance: view.unit_distance.unwrap_or(1.0),
+    };
     Ok(BrickInput {
-        scene: input.scene,
-        sources,
-        label: input.label,
-        warnings: input.warnings,
-        by_offset: false,
+        scene,
+        sources: vec![source],
+        label,
+        warnings,
+        loaded_whole,
+    })
+}
+
+/// A volume manifest (`volume.json` or its directory) as one brick source, with the
+/// checks, TFs and warnings of the single-process load ([`mdwt_setup::load_scene`]).
+fn manifest_input(
+    path: &std::path::Path,
+    volume: &VolumeArgs,
+    view: &ViewArgs,
+) -> Result<BrickInput, CliError> {
+    let options = crate::setup::options(volume, view)?;
+    let scene = empty_scene(&options)?;
+    let loaded = mdwt_io::manifest::open_volume_path(path)?;
+    if options.dims.is_some() || options.scalar_type.is_some() || options.spacing.is_some() {
+        return Err(CliError(format!(
+            "{}: --dims, --type and --spacing apply to volume files; the manifest sets them",
+            path.display()
+        )));
+    }
+    let mut warnings = loaded.warnings;
+    let mut tf_list = loaded.transfer_functions;
+    for (i, spec) in options.tfs.iter().enumerate() {
+        if i >= tf_list.len() {
+            return Err(CliError(format!(
+                "{}: more --tf than the {} channels of {}",
+                view.tf[i],
+                tf_list.len(),
+                path.display()
+            )));
+        }
+        let t = mdwt_setup::resolve_tf(spec, i, options.naming)?;
+        warnings.extend(t.warnings);
+        tf_list[i] = Some(t.tf);
+    }
+    let tfs = tf_list
+        .into_iter()
+        .enumerate()
+        .map(|(i, t)| t.unwrap_or_else(|| mdwt_core::colormap::default_for_channel(i)))
+        .collect();
+    let layout = loaded.layout;
+    let label = path.display().to_string();
+    let source = BrickSource {
+        label: label.clone(),
+        rows: layout
+            .channels
+            .iter()
+            .map(rows_of)
+            .collect::<Result<_, _>>()?,
+        whole: WholeVolume {
+            dims: layout.dims,
+            spacing: layout.placement.spacing,
+            transform: layout.transform,
+            value_ranges: Vec::new(),
+        },
+        tfs,
+        macrocell: volume
+            .macrocell
+            .or(loaded.macrocell_size)
+            .unwrap_or(crate::args::DEFAULT_MACROCELL),
+        // As the single-process load: the manifest's own unit distance is not applied
+        // (`mdwt_setup::load_scene` leaves the instance's unset).
+        unit_distance: view.unit_distance.unwrap_or(1.0),
+    };
+    Ok(BrickInput {
+        scene,
+        sources: vec![source],
+        label,
+        warnings,
+        loaded_whole: whole_files(
+            loaded
+                .loaded_whole
+                .iter()
+                .map(|(p, why)| (p.as_path(), why.as_str())),
+        ),
     })
 }
 
@@ -545,4 +696,118 @@ pub fn cpu_seconds() -> Option<f64> {
     let f: Vec<&str> = rest.split_whitespace().collect();
     let ticks: u64 = f.get(11)?.parse::<u64>().ok()? + f.get(12)?.parse::<u64>().ok()?;
     Some(ticks as f64 / 100.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mdwt_io::raw::RawOptions;
+    use mdwt_io::volume_file::{load_volume_file, open_volume_file};
+    use mdwt_test_support::formats::{Elem, Nifti, write_nrrd};
+    use std::path::Path;
+
+    /// The bricks of `path` read by offset equal those cut from the whole-file load,
+    /// for every brick of 3- and 4-way layouts, with the apron of plain and gradient
+    /// shading.
+    fn bricks_read_by_offset_as_whole(path: &Path) {
+        let whole = load_volume_file(path, &RawOptions::default()).unwrap();
+        let open = open_volume_file(path, &RawOptions::default()).unwrap();
+        assert_eq!(open.loaded_whole, None);
+        let offset_rows: Vec<Box<dyn VoxelRows>> =
+            open.channels.iter().map(|c| rows_of(c).unwrap()).collect();
+        assert!(
+            open.channels
+                .iter()
+                .all(|c| matches!(c.voxels, ChannelVoxels::Stored { .. }))
+        );
+        let whole_rows: Vec<Box<dyn VoxelRows>> = whole
+            .channels
+            .iter()
+            .map(|c| Box::new(ChannelRows(c.channel.clone())) as Box<dyn VoxelRows>)
+            .collect();
+        let dims = offset_rows[0].dims();
+        let n = offset_rows.len();
+        for parts in [3, 4] {
+            let mut source = BrickSource {
+                label: path.display().to_string(),
+                // The layout's scan reads by offset too.
+                rows: open.channels.iter().map(|c| rows_of(c).unwrap()).collect(),
+                whole: WholeVolume {
+                    dims,
+                    spacing: glam::Vec3::ONE,
+                    transform: glam::Affine3A::IDENTITY,
+                    value_ranges: Vec::new(),
+                },
+                tfs: (0..n)
+                    .map(mdwt_core::colormap::default_for_channel)
+                    .collect(),
+                macrocell: 4,
+                unit_distance: 1.0,
+            };
+            let plan = plan(&mut source, &Alone, parts).unwrap();
+            let nonempty = plan.layout.bricks.iter().filter(|b| !b.is_empty()).count();
+            assert!(
+                nonempty >= 2,
+                "{parts} parts: {nonempty} bricks hold voxels"
+            );
+            for b in plan.layout.bricks.iter().filter(|b| !b.is_empty()) {
+                for apron in [1, 2] {
+                    let by_offset: Vec<&dyn VoxelRows> =
+                        offset_rows.iter().map(|r| r.as_ref()).collect();
+                    let loaded: Vec<&dyn VoxelRows> =
+                        whole_rows.iter().map(|r| r.as_ref()).collect();
+                    let a =
+                        mdwt_integrator::brick::read_brick(&by_offset, b, apron, glam::Vec3::ONE)
+                            .unwrap();
+                    let w = mdwt_integrator::brick::read_brick(&loaded, b, apron, glam::Vec3::ONE)
+                        .unwrap();
+                    assert_eq!(a.dims(), w.dims());
+                    for (x, y) in a.channels().iter().zip(w.channels()) {
+                        assert_eq!(x.name(), y.name());
+                        assert!(
+                            x.data().to_le_bytes() == y.data().to_le_bytes(),
+                            "{}: brick {b:?}, apron {apron}",
+                            path.display()
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn nifti_and_nrrd_bricks_read_by_offset_equal_the_whole_load() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        // A scaled big-endian 4-D NIfTI-1 (two float32 channels once scaled).
+        let mut h = Nifti::new(&[23, 17, 14, 2], Elem::I16);
+        h.big = true;
+        h.scale = (0.25, 3.0);
+        let p = h.write(d, "t.nii", &Elem::I16.values(23 * 17 * 14 * 2, true));
+        bricks_read_by_offset_as_whole(&p);
+        // A NIfTI-2 .hdr/.img pair of float64.
+        let mut h = Nifti::new(&[19, 21, 13], Elem::F64);
+        h.version = 2;
+        h.pair = true;
+        h.vox_offset = 8;
+        let p = h.write(d, "p.hdr", &Elem::F64.values(19 * 21 * 13, false));
+        bricks_read_by_offset_as_whole(&p);
+        // NRRD with interleaved channels, big-endian uint16, detached after a byte skip.
+        let mut data = vec![7u8; 5];
+        data.extend(Elem::U16.values(3 * 18 * 15 * 16, true));
+        std::fs::write(d.join("n.raw"), &data).unwrap();
+        let f = [
+            "type: ushort",
+            "dimension: 4",
+            "sizes: 3 18 15 16",
+            "endian: big",
+            "encoding: raw",
+            "kinds: vector domain domain domain",
+            "byte skip: 5",
+            "data file: n.raw",
+        ]
+        .map(String::from);
+        let p = write_nrrd(d, "n.nhdr", &f, None);
+        bricks_read_by_offset_as_whole(&p);
+    }
 }

@@ -538,9 +538,10 @@ fn bricks(a: &RenderArgs, comm: &Comm) -> Result<ExitCode, Stop> {
         mut sources,
         label,
         warnings,
-        by_offset,
+        loaded_whole,
         ..
     } = comm.agree(brick_input(&a.volume, &a.view))?;
+    let by_offset = loaded_whole.is_empty();
     (settings.width, settings.height) = setup::image_size(&a.view, &scene);
     if rank == 0 && !a.quiet {
         for w in &warnings {
@@ -548,7 +549,8 @@ fn bricks(a: &RenderArgs, comm: &Comm) -> Result<ExitCode, Stop> {
         }
         if !by_offset {
             eprintln!(
-                "note: {label}: every rank loads the whole input before cutting its bricks (only raw volume files are read by offset)"
+                "note: every rank loads these inputs whole before cutting its bricks: {} (raw files, uncompressed NIfTI and NRRD with `encoding: raw` are read by offset)",
+                loaded_whole.join("; ")
             );
         }
     }
