@@ -741,9 +741,10 @@ pub(crate) fn array_layouts(
 }
 
 /// Opens any supported volume file for reading its voxels by offset: raw files,
-/// uncompressed NIfTI (`.nii`, `.hdr`/`.img`) and NRRD with `encoding: raw` are read
-/// by offset (the same header code as [`load_volume_file`] decides where and how);
-/// compressed and text encodings, VTK and TIFF are loaded whole, and
+/// uncompressed NIfTI (`.nii`, `.hdr`/`.img`), NRRD with `encoding: raw` and `BINARY`
+/// legacy VTK are read by offset (the same header code as [`load_volume_file`]
+/// decides where and how); compressed and text encodings, VTK XML and TIFF are loaded
+/// whole, and
 /// [`VolumeFileLayout::loaded_whole`] says why.
 pub fn open_volume_file(path: &Path, raw: &RawOptions) -> Result<VolumeFileLayout> {
     let format = format_of(path, raw)?;
@@ -761,9 +762,10 @@ pub fn open_volume_file(path: &Path, raw: &RawOptions) -> Result<VolumeFileLayou
         }
         VolumeFormat::Nifti1 | VolumeFormat::Nifti2 => crate::nifti::open(path),
         VolumeFormat::Nrrd => crate::nrrd::open(path),
-        VolumeFormat::VtkXml | VolumeFormat::VtkLegacy => Ok(VolumeFileLayout::loaded(
+        VolumeFormat::VtkLegacy => crate::vtk::legacy::open(path),
+        VolumeFormat::VtkXml => Ok(VolumeFileLayout::loaded(
             load_volume_file(path, raw)?,
-            "VTK files are loaded whole (their arrays are parsed in order, and the binary ones are base64 text, compressed blocks or behind variable-length headers)",
+            "VTK XML image data is loaded whole (mdwt reads by offset from raw, NIfTI, NRRD and legacy VTK files only)",
         )),
         VolumeFormat::Tiff => Ok(VolumeFileLayout::loaded(
             load_volume_file(path, raw)?,

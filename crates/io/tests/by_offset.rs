@@ -286,7 +286,8 @@ fn format_fixtures_read_by_offset_or_say_why_not() {
             let open = open_volume_file(&p, &RawOptions::default()).unwrap();
             let plain = whole.encoding.starts_with("uncompressed")
                 || whole.encoding.contains(".hdr/.img")
-                || whole.encoding.starts_with("raw");
+                || whole.encoding.starts_with("raw")
+                || whole.encoding.starts_with("binary, big-endian");
             if plain {
                 same_by_offset(&p);
                 by_offset += 1;
@@ -360,6 +361,39 @@ fn manifests_of_nifti_nrrd_and_raw_channels_open_as_they_load() {
         open.layout.channels[0].voxels,
         ChannelVoxels::Loaded(_)
     ));
+}
+
+#[test]
+fn binary_legacy_vtk_reads_by_offset_as_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut b = b"# vtk DataFile Version 3.0\ntest\nBINARY\nDATASET STRUCTURED_POINTS\n\
+        DIMENSIONS 6 5 4\nSPACING 1 2 0.5\nORIGIN 3 2 1\nPOINT_DATA 120\n\
+        SCALARS density float 1\nLOOKUP_TABLE default\n"
+        .to_vec();
+    b.extend(Elem::F32.values(120, true));
+    b.extend(b"\nVECTORS v int\n");
+    b.extend(Elem::I32.values(360, true));
+    b.extend(b"\nFIELD extra 1\nw 2 120 double\n");
+    b.extend(Elem::F64.values(240, true));
+    b.extend(b"\nCELL_DATA 60\nSCALARS c unsigned_short 1\n");
+    b.extend(Elem::U16.values(60, true));
+    b.push(b'\n');
+    let p = dir.path().join("b.vtk");
+    std::fs::write(&p, &b).unwrap();
+    assert_eq!(same_by_offset(&p).channels.len(), 7);
+    // Cut inside the last array: an error naming the file.
+    std::fs::write(&p, &b[..b.len() - 10]).unwrap();
+    open_err(&p);
+    // ASCII: loaded whole, saying why.
+    let p = dir.path().join("a.vtk");
+    std::fs::write(
+        &p,
+        "# vtk DataFile Version 3.0\nt\nASCII\nDATASET STRUCTURED_POINTS\nDIMENSIONS 2 1 1\n\
+         POINT_DATA 2\nSCALARS s float\nLOOKUP_TABLE default\n1 2\n",
+    )
+    .unwrap();
+    let open = open_volume_file(&p, &RawOptions::default()).unwrap();
+    assert!(open.loaded_whole.unwrap().contains("ASCII"));
 }
 
 fn open_err(p: &Path) -> String {

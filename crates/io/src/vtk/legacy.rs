@@ -4,10 +4,13 @@
 //! See [the module](super) for placement and channels.
 
 use super::{cell_dims, placement};
-use crate::decode::{ArraySink, DecodeError, Endian, Layout, SrcType};
+use crate::decode::{ArraySink, Conversion, DecodeError, Endian, Layout, SrcType};
 use crate::error::{IoError, Result};
+use crate::rows::StoredVoxels;
 use crate::source::{InputFile, check_memory, decode_error, payload_bytes};
-use crate::volume_file::{FileChannel, VolumeFile, VolumeFormat};
+use crate::volume_file::{
+    ChannelLayout, FileChannel, VolumeFile, VolumeFileLayout, VolumeFormat, array_layouts,
+};
 use glam::{Mat3, UVec3, Vec3};
 use mdwt_core::{Channel, ScalarType};
 use std::path::Path;
@@ -89,13 +92,49 @@ pub fn load(path: &Path) -> Result<VolumeFile> {
     load_input(InputFile::open(path)?)
 }
 
+/// Opens a legacy `.vtk` file for reading by offset: the arrays of a `BINARY` file are
+/// raw big-endian values at the offsets the header walk finds (see [`crate::rows`]);
+/// an `ASCII` file is loaded whole.
+pub(crate) fn open(path: &Path) -> Result<VolumeFileLayout> {
+    let mut layouts = Vec::new();
+    match parse(InputFile::open(path)?, Some(&mut layouts))? {
+        Parsed::Loaded(file) => Ok(VolumeFileLayout::loaded(
+            file,
+            "an ASCII VTK file is loaded whole (its values are text)",
+        )),
+        Parsed::Opened { warnings } => Ok(VolumeFileLayout {
+            path: path.to_path_buf(),
+            format: VolumeFormat::VtkLegacy,
+            channels: layouts,
+            warnings,
+            loaded_whole: None,
+        }),
+    }
+}
+
+/// What [`parse`] gives: the file loaded, or (asked for layouts of a `BINARY` file)
+/// the warnings of a file whose arrays were left in it.
+enum Parsed {
+    Loaded(VolumeFile),
+    Opened { warnings: Vec<String> },
+}
+
 /// Loads a legacy `.vtk` file's bytes already in memory as [`load`] loads the file
 /// `path` (which names the input in messages).
 pub fn load_from_bytes(path: &Path, bytes: Vec<u8>) -> Result<VolumeFile> {
     load_input(InputFile::from_bytes(path, bytes))
 }
 
-fn load_input(mut input: InputFile) -> Result<VolumeFile> {
+fn load_input(input: InputFile) -> Result<VolumeFile> {
+    match parse(input, None)? {
+        Parsed::Loaded(file) => Ok(file),
+        Parsed::Opened { .. } => unreachable!("no layouts were asked for"),
+    }
+}
+
+/// Walks the file's header and arrays: loading them, or, where `layouts` is given and
+/// the file is `BINARY`, noting where each array is (its voxels are not read).
+fn parse(mut input: InputFile, mut layouts: Option<&mut Vec<ChannelLayout>>) -> Result<Parsed> {
     let path = input.path.clone();
     let path = path.as_path();
     let map = input.map()?;
@@ -132,6 +171,10 @@ fn load_input(mut input: InputFile) -> Result<VolumeFile> {
             ));
         }
         _ => return Err(bad(path, "no DATASET STRUCTURED_POINTS line")),
+    }
+    if !binary && layouts.is_some() {
+        drop(map);
+        return load_input(input).map(Parsed::Loaded);
     }
     let mut dims: Option<[u64; 3]> = None;
     let mut spacing = Vec3::ONE;
@@ -286,6 +329,7 @@ fn load_input(mut input: InputFile) -> Result<VolumeFile> {
                                 grid,
                                 &place,
                                 &mut channels,
+                                layouts.as_deref_mut(),
                                 &mut warnings,
                                 &mut loaded_bytes,
                             )?;
@@ -307,6 +351,7 @@ fn load_input(mut input: InputFile) -> Result<VolumeFile> {
                         grid,
                         &place,
                         &mut channels,
+                        layouts.as_deref_mut(),
                         &mut warnings,
                         &mut loaded_bytes,
                     )?;
@@ -318,10 +363,13 @@ fn load_input(mut input: InputFile) -> Result<VolumeFile> {
             other => return Err(bad(path, format!("unexpected keyword `{other}`"))),
         }
     }
-    if channels.is_empty() {
+    if channels.is_empty() && layouts.as_ref().is_none_or(|l| l.is_empty()) {
         return Err(bad(path, "the file has no point or cell data arrays"));
     }
-    Ok(VolumeFile {
+    if layouts.is_some() {
+        return Ok(Parsed::Opened { warnings });
+    }
+    Ok(Parsed::Loaded(VolumeFile {
         path: path.to_path_buf(),
         format: VolumeFormat::VtkLegacy,
         encoding: if binary {
@@ -332,7 +380,7 @@ fn load_input(mut input: InputFile) -> Result<VolumeFile> {
         channels,
         units: None,
         warnings,
-    })
+    }))
 }
 
 /// Reads one array at the cursor into channels (or skips a field array whose tuples do
@@ -351,6 +399,7 @@ fn read_one(
     grid: UVec3,
     place: &crate::volume_file::Placement,
     channels: &mut Vec<FileChannel>,
+    layouts: Option<&mut Vec<ChannelLayout>>,
     warnings: &mut Vec<String>,
     loaded: &mut u64,
 ) -> Result<()> {
@@ -375,6 +424,33 @@ fn read_one(
                 c.word();
             }
         }
+        return Ok(());
+    }
+    if let (Some(out), true) = (layouts, binary) {
+        // Left in the file: raw big-endian values, components interleaved.
+        if c.pos as u64 + bytes > c.b.len() as u64 {
+            return Err(bad(
+                path,
+                format!(
+                    "array `{name}`: the file ends before its {values} values (truncated file?)"
+                ),
+            ));
+        }
+        let voxels = Arc::new(StoredVoxels {
+            data_path: path.to_path_buf(),
+            offset: c.pos as u64,
+            dims: grid,
+            comps: comps as usize,
+            layout: Layout::Interleaved,
+            conversion: Conversion {
+                src,
+                endian: Endian::Big,
+                scale: None,
+            },
+        });
+        let stored_type = (!src.is_native()).then(|| src.name().to_string());
+        out.extend(array_layouts(name, voxels, stored_type, place));
+        c.pos += bytes as usize;
         return Ok(());
     }
     *loaded = loaded.saturating_add(bytes / src.size() as u64 * src.out_type().size() as u64);
