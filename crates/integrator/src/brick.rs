@@ -770,15 +770,31 @@ pub fn brick_medium(
         value_ranges: whole.value_ranges.clone(),
     };
     let transform = whole.transform * Affine3A::from_translation(g0f * whole.spacing);
+    // The fine level of a single-process medium, within the same budget, on the
+    // brick's voxels (its ranges use the apron as the whole volume's use neighbours).
+    let fine = VolumeMedium::fine_cells_for(&volume, m)?;
     Ok(VolumeMedium::in_region(
         volume,
         transform,
         tfs,
         unit_distance,
         Arc::new(cells),
-        None,
+        fine,
         Some(region),
     )?)
+}
+
+/// Bytes of the fine level a brick medium of `dims` voxels (apron included) of
+/// `channels` channels on macrocells of `macrocell` voxels holds: a single-process
+/// medium's of that size (as [`VolumeMedium::fine_cells_for`] decides), 0 where it has
+/// none (over [`FINE_BUDGET`](crate::FINE_BUDGET)).
+pub fn fine_bytes(dims: UVec3, channels: usize, macrocell: u32) -> u64 {
+    let bytes = mdwt_accel::FineMajorants::bytes_for(dims, channels, crate::FINE_CELL);
+    if macrocell.max(1) > crate::FINE_CELL && bytes <= crate::FINE_BUDGET {
+        bytes
+    } else {
+        0
+    }
 }
 
 /// SplitMix64's finaliser.
@@ -1003,6 +1019,93 @@ mod tests {
             (bounds.min - wb.min).abs().max_element() < 1e-4
                 && (bounds.max - wb.max).abs().max_element() < 1e-4
         );
+    }
+
+    /// A brick medium carries the fine level a single-process medium of its size has,
+    /// and its pre-test changes no decision: at the same points (dyadic, so both media
+    /// compute the same grid points bit for bit) every tentative-collision test gives
+    /// the whole volume's answer, while the fine level spares density evaluations.
+    #[test]
+    fn bricks_carry_the_fine_level_and_it_changes_no_decision() {
+        use crate::settings::Blend;
+        use crate::tracking::Counters;
+        use mdwt_core::Ray;
+        let dims = UVec3::new(23, 17, 30);
+        let v = Arc::new(volume(dims, 5, true));
+        let whole_medium =
+            VolumeMedium::new(v.clone(), Affine3A::IDENTITY, &tfs(), 1.5, 4).unwrap();
+        assert_eq!(whole_medium.fine_cell(), Some(crate::medium::FINE_CELL));
+        let whole = WholeVolume {
+            dims,
+            spacing: v.spacing(),
+            transform: Affine3A::IDENTITY,
+            value_ranges: v.channels().iter().map(|c| c.range()).collect(),
+        };
+        let rows: Vec<ChannelRows> = v
+            .channels()
+            .iter()
+            .map(|c| ChannelRows(c.clone()))
+            .collect();
+        let rows: Vec<&dyn VoxelRows> = rows.iter().map(|r| r as &dyn VoxelRows).collect();
+        let layout = BrickLayout::split(&Occupancy::of_medium(&whole_medium), dims, 4, 3).unwrap();
+        let mut rng = Rng::new(3, 4);
+        let (mut yes, mut no) = (0u32, 0u32);
+        for apron in [1, 2] {
+            for b in layout.bricks.iter().filter(|b| !b.is_empty()) {
+                let bv = Arc::new(read_brick(&rows, b, apron, v.spacing()).unwrap());
+                let medium = brick_medium(bv, b, apron, &whole, 4, &tfs(), 1.5).unwrap();
+                assert_eq!(medium.fine_cell(), Some(crate::medium::FINE_CELL));
+                let (g0, g1) = b.data_box(dims, apron);
+                assert_eq!(
+                    medium.accel_bytes() - medium.cells().bytes() - medium.majorants().bytes(),
+                    fine_bytes(g1 - g0, 2, 4) as usize
+                );
+                let (mut cw, mut cb) = (Counters::default(), Counters::default());
+                let mut tests = 0u64;
+                for _ in 0..400 {
+                    let t = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32());
+                    // Strictly inside the core (a ray along its face may miss it).
+                    let q = b.voxels_lo.as_vec3()
+                        + (((b.voxels_hi - b.voxels_lo).as_vec3() * t * 64.0).floor() + 0.5) / 64.0;
+                    let p = q * v.spacing();
+                    // Along x, from 64 world units before the point.
+                    let ray = Ray::new(p - Vec3::X * 64.0, Vec3::X);
+                    let (Some(wr), Some(br)) = (
+                        whole_medium.ray(&ray, 0.0, f32::INFINITY),
+                        medium.ray(&ray, 0.0, f32::INFINITY),
+                    ) else {
+                        panic!("a ray through {q} misses the brick {b:?}");
+                    };
+                    for k in 0..3 {
+                        let threshold = rng.next_f32() * 2.0;
+                        let (a, c) = if k < 2 {
+                            (
+                                wr.sigma_exceeds(k, 64.0, threshold, &mut cw),
+                                br.sigma_exceeds(k, 64.0, threshold, &mut cb),
+                            )
+                        } else {
+                            (
+                                wr.blended_sigma_exceeds(Blend::Density, 64.0, threshold, &mut cw),
+                                br.blended_sigma_exceeds(Blend::Density, 64.0, threshold, &mut cb),
+                            )
+                        };
+                        assert_eq!(a, c, "brick {b:?} at {q}, test {k}, threshold {threshold}");
+                        tests += if k < 2 { 1 } else { 2 };
+                        if a {
+                            yes += 1;
+                        } else {
+                            no += 1;
+                        }
+                    }
+                }
+                assert!(
+                    cb.density_samples < tests,
+                    "{} of {tests}",
+                    cb.density_samples
+                );
+            }
+        }
+        assert!(yes > 100 && no > 100, "{yes} real, {no} null");
     }
 
     #[test]

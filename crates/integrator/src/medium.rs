@@ -193,7 +193,7 @@ impl VolumeMedium {
 
     /// As [`VolumeMedium::with_shared_cells`], the medium restricted to `region` of
     /// the volume's grid when given (a brick: `cells` then covers the region's core,
-    /// and there is no fine level).
+    /// `fine_cells` the whole of `volume`, as for any volume).
     pub(crate) fn in_region(
         volume: Arc<Volume>,
         transform: Affine3A,
@@ -219,9 +219,13 @@ impl VolumeMedium {
                 if cells.num_channels() != volume.num_channels() || cells.cell_dims() != expected {
                     return Err(MediumError::ForeignCells);
                 }
-                // The fine level is laid on the volume's own voxels; a brick's starts
-                // at its core, so a brick has none (a fine level only saves work).
-                (r.core_lo, r.core_hi, None)
+                // The fine level is laid on the volume's own voxels (a brick's, apron
+                // included), in whose grid space rays are traced: it bounds the density
+                // at every point of the core as a whole volume's does.
+                if let Some(f) = &fine_cells {
+                    check_cells(&volume, f)?;
+                }
+                (r.core_lo, r.core_hi, fine_cells)
             }
             Some(_) => return Err(MediumError::ForeignCells),
         };

@@ -163,6 +163,8 @@ fn bricks_of(scene: &Scene, s: &RenderSettings, rank: usize, parts: usize) -> Ve
         };
         let medium =
             brick_medium(data, &b, apron, &info, m, &inst.transfer_functions, unit).unwrap();
+        // Small bricks carry the single-process fine level: these tests render with it.
+        assert_eq!(medium.fine_cell(), Some(mdwt_integrator::FINE_CELL));
         out.push(BrickMedium {
             instance: i,
             id: (i * parts + rank) as u64,

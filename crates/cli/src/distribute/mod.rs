@@ -599,7 +599,14 @@ pub fn info_layout(
             } else {
                 b.data_voxels(dims, apron)
             };
-            let bytes = held * vb + b.cells() * plan.accel_bytes_per_cell;
+            let bytes = held * vb
+                + b.cells() * plan.accel_bytes_per_cell
+                + if b.is_empty() {
+                    0
+                } else {
+                    let (lo, hi) = b.data_box(dims, apron);
+                    mdwt_integrator::brick::fine_bytes(hi - lo, source.rows.len(), source.macrocell)
+                };
             per_rank[r] += bytes;
             let (lo, hi) = b.data_box(dims, apron);
             if b.is_empty() {
@@ -644,7 +651,7 @@ pub fn info_layout(
     let worst = per_rank.iter().copied().max().unwrap_or(0);
     let _ = writeln!(
         text,
-        "memory per rank (voxels with apron, macrocell ranges and majorants; plus the image's sums and the surfaces, replicated): at most {}",
+        "memory per rank (voxels with apron, macrocell ranges and majorants, fine majorants of bricks small enough for them; plus the image's sums and the surfaces, replicated): at most {}",
         bytes_text(worst)
     );
     Ok((
