@@ -574,7 +574,7 @@ pub(crate) fn open(path: &Path) -> Result<VolumeFileLayout> {
         drop(d);
         return Ok(VolumeFileLayout::loaded(
             load_input(input)?,
-            "gzip-compressed NIfTI is loaded whole (a deflate stream cannot be read from the middle)",
+            "gzip-compressed NIfTI: a deflate stream cannot be read from the middle",
         ));
     }
     let (data, offset) = d

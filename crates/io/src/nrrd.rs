@@ -594,7 +594,7 @@ pub(crate) fn open(path: &Path) -> Result<VolumeFileLayout> {
     let mut d = describe(input).map_err(|e| crate::error::in_file(path, e))?;
     if d.encoding != "raw" {
         let why = format!(
-            "NRRD with `encoding: {}` is loaded whole (only `raw` voxels lie at a known offset)",
+            "NRRD `encoding: {}`: only `raw` voxels lie at a known offset",
             d.encoding
         );
         drop(d);

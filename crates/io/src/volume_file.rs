@@ -765,11 +765,11 @@ pub fn open_volume_file(path: &Path, raw: &RawOptions) -> Result<VolumeFileLayou
         VolumeFormat::VtkLegacy => crate::vtk::legacy::open(path),
         VolumeFormat::VtkXml => Ok(VolumeFileLayout::loaded(
             load_volume_file(path, raw)?,
-            "VTK XML image data is loaded whole (mdwt reads by offset from raw, NIfTI, NRRD and legacy VTK files only)",
+            "VTK XML image data: mdwt reads by offset from raw, NIfTI, NRRD and legacy VTK files only",
         )),
         VolumeFormat::Tiff => Ok(VolumeFileLayout::loaded(
             load_volume_file(path, raw)?,
-            "TIFF stacks are loaded whole (strips and tiles, compressed or not, are decoded per page)",
+            "TIFF stack: its pages are decoded strip by strip or tile by tile",
         )),
     }
 }

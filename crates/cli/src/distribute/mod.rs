@@ -190,8 +190,8 @@ pub fn brick_input(volume: &VolumeArgs, view: &ViewArgs) -> Result<BrickInput, C
             let sources = sources_of_scene(&input.scene, view.unit_distance);
             input.scene.instances.clear();
             let why = match described {
-                Some(_) => "a glTF scene is loaded whole",
-                None => "the built-in demo scene is built whole",
+                Some(_) => "a glTF scene",
+                None => "the built-in demo scene",
             };
             Ok(BrickInput {
                 scene: input.scene,

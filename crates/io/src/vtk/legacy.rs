@@ -100,7 +100,7 @@ pub(crate) fn open(path: &Path) -> Result<VolumeFileLayout> {
     match parse(InputFile::open(path)?, Some(&mut layouts))? {
         Parsed::Loaded(file) => Ok(VolumeFileLayout::loaded(
             file,
-            "an ASCII VTK file is loaded whole (its values are text)",
+            "ASCII VTK: its values are text",
         )),
         Parsed::Opened { warnings } => Ok(VolumeFileLayout {
             path: path.to_path_buf(),
