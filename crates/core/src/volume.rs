@@ -403,11 +403,72 @@ impl Channel {
     pub fn sample(&self, q: Vec3) -> f32 {
         with_voxel_slice!(&self.data, v => trilinear(v, self.dims, q))
     }
+
+    /// Asks the CPU to start loading the cache lines that [`Channel::sample`] at `q`
+    /// will read, and returns at once. A tracker calls it for its next tentative
+    /// collision before it evaluates the current one, so that two fetches from memory
+    /// overlap instead of following each other; it changes no result.
+    #[inline(always)]
+    pub fn prefetch(&self, q: Vec3) {
+        with_voxel_slice!(&self.data, v => prefetch_stencil(v, self.dims, q))
+    }
 }
 
-/// The finite range and non-finite count of `v`, with the vector instructions the CPU
-/// has (AVX2 where available: the lane-wise loop below is 4 to 8 times shorter).
+/// The four rows (`y`, `y + 1` at `z` and `z + 1`) of the stencil of [`trilinear`] at
+/// `q`, prefetched. A row's two voxels almost always share a cache line.
+#[inline(always)]
+fn prefetch_stencil<T: Voxel>(v: &[T], dims: UVec3, q: Vec3) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        let max = (dims - 1).as_vec3();
+        // The clamp also maps NaN to 0, so every index is inside the grid.
+        let i0 = (q - 0.5).clamp(Vec3::ZERO, max).as_uvec3().min(dims - 1);
+        let (nx, nxy) = (dims.x as usize, dims.x as usize * dims.y as usize);
+        let base = i0.x as usize + i0.y as usize * nx + i0.z as usize * nxy;
+        let dy = if i0.y + 1 < dims.y { nx } else { 0 };
+        let dz = if i0.z + 1 < dims.z { nxy } else { 0 };
+        let p = v.as_ptr();
+        for i in [base, base + dy, base + dz, base + dy + dz] {
+            // SAFETY: a prefetch is a hint that never faults nor reads into the
+            // program; the address is in `v` (every index is at most the stencil's
+            // last voxel, which `trilinear` shows is in bounds) and `wrapping_add`
+            // keeps even a wrong one from being undefined behaviour.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(i).cast::<i8>()) };
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (v, dims, q);
+}
+
+/// The finite range and non-finite count of `v`, in parallel over rayon's threads for
+/// large channels: the scan is a memory-bound pass (and, for a mapped file, the pass
+/// that pages it in), the one serial part of loading a large volume.
 fn scan<T: Voxel + PartialOrd>(v: &[T]) -> (Option<ValueRange>, u64) {
+    use rayon::prelude::*;
+    // Large enough that a chunk's start-up cost vanishes, small enough to balance.
+    const CHUNK: usize = 1 << 20;
+    if v.len() <= CHUNK {
+        return scan_chunk(v);
+    }
+    v.par_chunks(CHUNK).map(scan_chunk).reduce(
+        || (None, 0),
+        |(a, na), (b, nb)| {
+            let range = match (a, b) {
+                (Some(a), Some(b)) => Some(ValueRange {
+                    min: a.min.min(b.min),
+                    max: a.max.max(b.max),
+                }),
+                (a, b) => a.or(b),
+            };
+            (range, na + nb)
+        },
+    )
+}
+
+/// [`scan`] of one chunk, with the vector instructions the CPU has (AVX2 where
+/// available: the lane-wise loop below is 4 to 8 times shorter).
+fn scan_chunk<T: Voxel + PartialOrd>(v: &[T]) -> (Option<ValueRange>, u64) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         #[target_feature(enable = "avx2")]
@@ -650,6 +711,25 @@ mod tests {
         }
     }
 
+    /// The parallel scan of a large channel: a chunk of nothing but NaN, the extremes
+    /// in later chunks, non-finite voxels counted across chunk boundaries.
+    #[test]
+    fn parallel_range_scan_merges_its_chunks() {
+        let n = (1 << 20) * 3 + 12345;
+        let mut v = vec![0.5f32; n];
+        v[..1 << 20].fill(f32::NAN);
+        v[(1 << 20) - 1 + 2] = f32::INFINITY;
+        v[n - 1] = -3.0;
+        v[2 << 20] = 7.0;
+        v[(2 << 20) - 1] = f32::NEG_INFINITY;
+        let expect = ValueRange {
+            min: -3.0,
+            max: 7.0,
+        };
+        assert_eq!(scan(&v), (Some(expect), (1 << 20) + 2));
+        assert_eq!(scan(&vec![f32::NAN; n]), (None, n as u64));
+    }
+
     #[test]
     fn volume_checks_dims_and_spacing() {
         let c = Arc::new(ramp());
@@ -658,6 +738,22 @@ mod tests {
         assert!(Volume::new(UVec3::splat(3), Vec3::new(1.0, 0.0, 1.0), vec![c]).is_err());
         assert!(voxel_count(UVec3::new(u32::MAX, u32::MAX, u32::MAX)).is_err());
         assert!(voxel_count(UVec3::new(0, 1, 1)).is_err());
+    }
+
+    /// Prefetching any point, however absurd, touches nothing and changes nothing.
+    #[test]
+    fn prefetch_takes_any_point() {
+        let c = Channel::new("x", UVec3::new(1, 1, 2), VoxelData::from(vec![0u8, 100])).unwrap();
+        for q in [
+            Vec3::splat(f32::NAN),
+            Vec3::splat(f32::INFINITY),
+            Vec3::splat(f32::NEG_INFINITY),
+            Vec3::new(-1e30, 3e38, 0.5),
+            Vec3::new(0.3, 0.9, 1.0),
+        ] {
+            c.prefetch(q);
+        }
+        assert_eq!(c.sample(Vec3::new(0.3, 0.9, 1.0)), 50.0);
     }
 
     #[test]
