@@ -241,6 +241,36 @@ impl CameraRays {
         let dir = (self.right * sx + self.up * sy + self.forward).normalize();
         Ray::new(self.eye, dir)
     }
+
+    /// Where world point `p` lies in the image, in the pixel units of
+    /// [`ray`](Self::ray) (the inverse of it: the ray through the point returned passes
+    /// through `p`, up to rounding); `None` when `p` is not strictly in front of the
+    /// eye (perspective; orthographic views project every point).
+    ///
+    /// A perspective projection maps segments in front of the eye to segments, so the
+    /// image of a box with every corner in front lies in the convex hull of its
+    /// corners' images: what the renderer uses to skip pixels whose rays cannot reach
+    /// a volume.
+    pub fn image_point(&self, p: Vec3) -> Option<glam::Vec2> {
+        let d = p - self.eye;
+        let (rx, uy) = (d.dot(self.right), d.dot(self.up));
+        let (r2, u2) = (self.right.length_squared(), self.up.length_squared());
+        let (sx, sy) = if self.parallel {
+            (rx / r2, uy / u2)
+        } else {
+            // The depth along the (unit) view direction; the corners of a box the eye
+            // is inside or beside have some at or behind the eye plane.
+            let z = d.dot(self.forward);
+            // Written so that NaN is refused too.
+            if z.partial_cmp(&(1e-6 * d.length())) != Some(std::cmp::Ordering::Greater) {
+                return None;
+            }
+            (rx / (r2 * z), uy / (u2 * z))
+        };
+        let x = (sx + 1.0) / (2.0 * self.inv_w);
+        let y = (1.0 - sy) / (2.0 * self.inv_h);
+        (x.is_finite() && y.is_finite()).then_some(glam::Vec2::new(x, y))
+    }
 }
 
 #[cfg(test)]
@@ -259,6 +289,33 @@ mod tests {
         let right = rays.ray(100.0, 25.0);
         let expect = Vec3::new((30f32).to_radians().tan() * 2.0, 0.0, -1.0).normalize();
         assert!((right.dir - expect).length() < 1e-6);
+    }
+
+    /// `image_point` inverts `ray`: the ray through a point's image passes through
+    /// the point, for both projections; points behind the eye have no image.
+    #[test]
+    fn image_point_inverts_ray() {
+        for cam in [
+            Camera::look_at(Vec3::new(1.0, 2.0, 5.0), Vec3::ZERO, Vec3::Y, 50.0),
+            Camera::orthographic(Vec3::new(1.0, 2.0, 5.0), Vec3::ZERO, Vec3::Y, 1.5),
+        ] {
+            let rays = cam.rays(64, 48);
+            for p in [
+                Vec3::ZERO,
+                Vec3::new(0.3, -0.2, 0.7),
+                Vec3::new(-1.0, 0.5, -2.0),
+            ] {
+                let q = rays.image_point(p).unwrap();
+                let r = rays.ray(q.x, q.y);
+                let t = (p - r.origin).dot(r.dir);
+                assert!(t > 0.0);
+                assert!((r.at(t) - p).length() < 1e-4, "{p} {q}");
+            }
+        }
+        let rays =
+            Camera::look_at(Vec3::new(0.0, 0.0, 5.0), Vec3::ZERO, Vec3::Y, 50.0).rays(64, 48);
+        assert_eq!(rays.image_point(Vec3::new(0.0, 0.0, 6.0)), None);
+        assert_eq!(rays.image_point(Vec3::new(0.0, 0.0, 5.0)), None);
     }
 
     #[test]

@@ -24,18 +24,22 @@ fn mix64(mut z: u64) -> u64 {
 
 impl Rng {
     /// A generator with the given state and stream.
+    #[inline]
     pub fn new(seed: u64, stream: u64) -> Self {
-        let mut rng = Rng {
-            state: 0,
-            inc: (stream << 1) | 1,
-        };
-        rng.next_u32();
-        rng.state = rng.state.wrapping_add(seed);
-        rng.next_u32();
-        rng
+        // PCG's seeding (state 0, a step, add the seed, a step), its two LCG steps
+        // folded: from 0 the first step gives `inc`.
+        let inc = (stream << 1) | 1;
+        Rng {
+            state: inc
+                .wrapping_add(seed)
+                .wrapping_mul(PCG_MULT)
+                .wrapping_add(inc),
+            inc,
+        }
     }
 
     /// The generator of sample `sample` of pixel `pixel` under the user's `seed`.
+    #[inline]
     pub fn for_sample(seed: u64, pixel: u64, sample: u64) -> Self {
         let key = mix64(seed ^ mix64(pixel.wrapping_add(0x9e3779b97f4a7c15)));
         Rng::new(mix64(key ^ sample.wrapping_mul(0xd1b54a32d192ed03)), key)
@@ -180,6 +184,22 @@ mod tests {
             let k = xs.iter().filter(|&&x| (x as f64) <= t).count() as f64 / n as f64;
             let se = (p * (1.0 - p) / n as f64).sqrt().max(1e-7);
             assert!((k - p).abs() < 4.5 * se, "P(X <= {t}) = {k}, want {p}");
+        }
+    }
+
+    /// The folded seeding is PCG's own: state 0, a step, the seed added, a step.
+    #[test]
+    fn seeding_is_pcg_seeding() {
+        for (seed, stream) in [(0u64, 0u64), (1, 2), (u64::MAX, 12345), (0xdead, u64::MAX)] {
+            let mut reference = Rng {
+                state: 0,
+                inc: (stream << 1) | 1,
+            };
+            reference.next_u32();
+            reference.state = reference.state.wrapping_add(seed);
+            reference.next_u32();
+            let r = Rng::new(seed, stream);
+            assert_eq!((r.state, r.inc), (reference.state, reference.inc));
         }
     }
 

@@ -374,6 +374,26 @@ impl VolumeMedium {
         self.fine.as_ref().map(FineMajorants::size)
     }
 
+    /// The world-space corners of the box of occupied macrocells (the grid box when
+    /// they all are), outside which a ray meets no medium; `None` when no macrocell
+    /// holds medium under the current TFs.
+    pub(crate) fn occupied_world_corners(&self) -> Option<[Vec3; 8]> {
+        let b = match self.occupied_box {
+            Occupied::All => self.grid_box,
+            Occupied::Part(b) => b,
+            Occupied::Nothing => return None,
+        };
+        let grid_to_world = self.world_to_grid.inverse();
+        Some(std::array::from_fn(|i| {
+            let c = Vec3::new(
+                if i & 1 == 0 { b.min.x } else { b.max.x },
+                if i & 2 == 0 { b.min.y } else { b.max.y },
+                if i & 4 == 0 { b.min.z } else { b.max.z },
+            );
+            grid_to_world.transform_point3(c)
+        }))
+    }
+
     /// `|A⁻¹ω|` for unit `ω` along `dir`: local length per world length.
     #[inline(always)]
     fn density_scale(&self, dir: Vec3) -> f32 {

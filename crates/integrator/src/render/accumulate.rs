@@ -71,8 +71,8 @@ impl PixelAccum<'_> {
     /// Adds one sample's outcome; `first` replaces whatever the sums held.
     #[inline]
     fn add(&mut self, r: &SampleResult, first: bool) {
+        add_rgba(self.rgba, &r.rgba, first);
         if first {
-            *self.rgba = [0.0; 8];
             if let Some(d) = self.depth.as_deref_mut() {
                 *d = [0.0; 2];
             }
@@ -82,11 +82,6 @@ impl PixelAccum<'_> {
             if let Some(n) = self.samples.as_deref_mut() {
                 *n = 0;
             }
-        }
-        for c in 0..4 {
-            let v = r.rgba[c] as f64;
-            self.rgba[c] += v;
-            self.rgba[4 + c] += v * v;
         }
         if let (Some(d), Some(t)) = (self.depth.as_deref_mut(), r.depth) {
             d[0] += t as f64;
@@ -98,6 +93,19 @@ impl PixelAccum<'_> {
         if let Some(n) = self.samples.as_deref_mut() {
             *n += r.density_samples;
         }
+    }
+}
+
+/// Adds one sample's RGBA to a pixel's sums of RGBA and RGBA²; `first` replaces them.
+#[inline(always)]
+fn add_rgba(sums: &mut [f64; 8], rgba: &[f32; 4], first: bool) {
+    if first {
+        *sums = [0.0; 8];
+    }
+    for c in 0..4 {
+        let v = rgba[c] as f64;
+        sums[c] += v;
+        sums[4 + c] += v * v;
     }
 }
 
@@ -183,20 +191,31 @@ impl Accum {
         bands.enumerate().for_each(
             |(b, (((done, rgba), mut depth), (mut channel, mut dsamples)))| {
                 let mut counters = Counters::default();
+                // Without extra layers a sample only adds to the RGBA sums.
+                let plain = depth.is_none() && channel.is_none() && dsamples.is_none();
+                let row0 = (b * BAND_ROWS) as u32;
                 while *done < target && !abort.load(Ordering::Relaxed) {
                     let (k, s) = (*done, set.index(*done));
-                    for (i, rgba) in rgba.iter_mut().enumerate() {
-                        let pixel = b * band + i;
-                        let (px, py) = ((pixel % width) as u32, (pixel / width) as u32);
-                        let mut acc = PixelAccum {
-                            rgba,
-                            depth: depth.as_deref_mut().map(|d| &mut d[i]),
-                            channel: channel
-                                .as_deref_mut()
-                                .map(|c| &mut c[i * slots..(i + 1) * slots]),
-                            samples: dsamples.as_deref_mut().map(|s| &mut s[i]),
-                        };
-                        acc.add(&sample(px, py, s, &mut counters), k == 0);
+                    if plain {
+                        for (y, row) in (row0..).zip(rgba.chunks_mut(width)) {
+                            for (x, sums) in (0..).zip(row) {
+                                add_rgba(sums, &sample(x, y, s, &mut counters).rgba, k == 0);
+                            }
+                        }
+                    } else {
+                        for (i, rgba) in rgba.iter_mut().enumerate() {
+                            let pixel = b * band + i;
+                            let (px, py) = ((pixel % width) as u32, (pixel / width) as u32);
+                            let mut acc = PixelAccum {
+                                rgba,
+                                depth: depth.as_deref_mut().map(|d| &mut d[i]),
+                                channel: channel
+                                    .as_deref_mut()
+                                    .map(|c| &mut c[i * slots..(i + 1) * slots]),
+                                samples: dsamples.as_deref_mut().map(|s| &mut s[i]),
+                            };
+                            acc.add(&sample(px, py, s, &mut counters), k == 0);
+                        }
                     }
                     *done = k + 1;
                 }

@@ -8,6 +8,7 @@
 
 mod accumulate;
 mod distributed;
+mod footprint;
 mod preview;
 mod sample;
 mod setup;
@@ -18,7 +19,7 @@ pub use distributed::{BrickMedium, BrickRenderer, Collectives, DistributedError}
 use crate::error::RenderError;
 use crate::march::MarchParams;
 use crate::medium::VolumeMedium;
-use crate::settings::{Method, RenderSettings, SettingsError, ShadowEstimator};
+use crate::settings::{Method, RenderSettings, SettingsError, ShadowEstimator, Technique};
 use crate::shade::Shader;
 use crate::trackers::Hit;
 use crate::tracking::Counters;
@@ -398,10 +399,29 @@ impl Renderer {
         let target = self.stats.spp.saturating_add(samples);
         let mut accum = std::mem::take(&mut self.accum);
         let this = &*self;
-        let counters = this.pool.install(|| {
-            accum.add_samples(target, set, &this.abort, |px, py, s, counters| {
+        // Samples whose rays cannot reach a volume are the background, untraced (the
+        // trackers' misses draw nothing after the jitter: the same image).
+        let footprint = match self.settings.method.technique() {
+            Technique::Track(_) => footprint::Footprint::new(
+                &self.world,
+                &self.rays,
+                self.settings.width,
+                self.settings.height,
+            ),
+            Technique::March => None,
+        };
+        let miss = this.background_sample();
+        let counters = this.pool.install(|| match &footprint {
+            Some(f) => accum.add_samples(target, set, &this.abort, |px, py, s, counters| {
+                if f.covers(px, py) {
+                    this.sample(px, py, s, counters)
+                } else {
+                    miss
+                }
+            }),
+            None => accum.add_samples(target, set, &this.abort, |px, py, s, counters| {
                 this.sample(px, py, s, counters)
-            })
+            }),
         });
         self.accum = accum;
         self.stats.spp = self.accum.spp();
@@ -468,6 +488,17 @@ impl Renderer {
     pub fn pixel_statistics(&self, x: u32, y: u32) -> ([f64; 4], [f64; 4]) {
         let pixel = y as usize * self.settings.width as usize + x as usize;
         self.accum.pixel_statistics(pixel)
+    }
+
+    /// What a sample whose ray meets nothing is: the background, transparent.
+    fn background_sample(&self) -> SampleResult {
+        let b = self.background;
+        SampleResult {
+            rgba: [b.x, b.y, b.z, 0.0],
+            hit: None,
+            depth: None,
+            density_samples: 0,
+        }
     }
 
     /// Traces sample `s` of pixel `(px, py)`: a pure function of scene, settings, seed
