@@ -404,8 +404,10 @@ impl VolumeMedium {
     }
 
     /// The part of `[tmin, tmax]` of a world ray inside this instance, as a
-    /// [`MediumRay`]; `None` when the ray misses the instance there.
-    #[inline]
+    /// [`MediumRay`]; `None` when the ray misses the instance there. Always inlined:
+    /// the `MediumRay` then reaches the tracker in registers, not through memory
+    /// (measured: BENCHMARKS.md, "What each change bought").
+    #[inline(always)]
     pub(crate) fn ray(&self, ray: &Ray, tmin: f32, tmax: f32) -> Option<MediumRay<'_>> {
         let grid = Ray::new(
             self.world_to_grid.transform_point3(ray.origin),
