@@ -112,6 +112,10 @@ struct Ziggurat {
     f: [f32; 256],
 }
 
+/// The tables, built on first use. Inlined: every exponential asks for them, and the
+/// ready case is one load and a compare (a call per draw was 1.4 % of the brain's
+/// instructions).
+#[inline]
 fn ziggurat() -> &'static Ziggurat {
     static Z: std::sync::OnceLock<Ziggurat> = std::sync::OnceLock::new();
     Z.get_or_init(|| {
