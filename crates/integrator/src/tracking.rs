@@ -65,22 +65,22 @@ pub(crate) fn track_segment(
     if m <= 0.0 {
         return None;
     }
+    // Crossing the segment consumes `(t1 − t0)·m` of the clock, a depth known before
+    // the clock is: a segment crossed without a collision (most of them) costs the
+    // clock one comparison and one subtraction, and no division.
+    let depth = (t1 - t0) * m;
+    if *tau >= depth {
+        *tau -= depth;
+        return None;
+    }
+    let inv_m = 1.0 / m;
     let mut t = t0;
     let mut stalled = 0u32;
     loop {
-        // Crossing the rest of the segment consumes `(t1 − t)·m` of the clock. For the
-        // first free path (t = t0) that depth is known before the clock is, so a
-        // segment crossed without a collision (most of them) costs the clock one
-        // comparison and one subtraction, and no division.
-        let depth = (t1 - t) * m;
-        if *tau >= depth {
-            *tau -= depth;
-            return None;
-        }
-        let tc = t + *tau / m;
+        let tc = t + *tau * inv_m;
         if tc >= t1 {
-            // Rounding put the collision on the segment's end: nothing is left.
-            *tau = 0.0;
+            // Rounding (first pass) or the last free path: what is left carries on.
+            *tau = ((tc - t1.max(t)) * m).max(0.0);
             return None;
         }
         // A free path below half an ulp of `t` leaves `t` where it is. Now and then that
@@ -99,7 +99,7 @@ pub(crate) fn track_segment(
             stalled = 0;
         }
         *tau = rng.exponential();
-        if collide(t, t + *tau / m, rng) == Event::Stop {
+        if collide(t, t + *tau * inv_m, rng) == Event::Stop {
             return Some(t);
         }
     }
