@@ -65,12 +65,21 @@ pub(crate) fn track_segment(
     if m <= 0.0 {
         return None;
     }
+    // Crossing the segment consumes `(t1 − t0)·m` of the clock, a depth known before
+    // the clock is: a segment crossed without a collision (most of them) costs the
+    // clock one comparison and one subtraction, and no division.
+    let depth = (t1 - t0) * m;
+    if *tau >= depth {
+        *tau -= depth;
+        return None;
+    }
     let inv_m = 1.0 / m;
     let mut t = t0;
     let mut stalled = 0u32;
     loop {
         let tc = t + *tau * inv_m;
         if tc >= t1 {
+            // Rounding (first pass) or the last free path: what is left carries on.
             *tau = ((tc - t1.max(t)) * m).max(0.0);
             return None;
         }
