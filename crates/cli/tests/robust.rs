@@ -129,7 +129,11 @@ fn plain_progress_reaches_a_job_log() {
         "--height",
         "256",
         "--spp",
-        "120",
+        "64",
+        "--light",
+        "-0.2,0.4,-1,1.6",
+        "--threads",
+        "1",
         "--progress",
         "plain",
         "-o",
@@ -143,11 +147,13 @@ fn plain_progress_reaches_a_job_log() {
         .collect();
     assert!(!lines.is_empty(), "no progress line: {}", run.describe());
     assert!(
-        lines[0].contains("/120 spp (") && lines[0].contains("spp/s") && lines[0].contains("eta"),
+        lines[0].contains("/64 spp (") && lines[0].contains("spp/s") && lines[0].contains("eta"),
         "{}",
         lines[0]
     );
-    // (Shown once a render is expected to take more than 0.8 s: 120 spp of 256² do.)
+    // (Shown once a render is expected to take more than 0.8 s: 64 lit spp of 256² on one
+    // thread take about 2 s here, so a machine several times faster still shows one;
+    // unlit on all threads, as this test first did, became too fast.)
     // `none` and --quiet print none.
     let brain = brain();
     for quiet in [&["--progress", "none"][..], &["--quiet"][..]] {
