@@ -89,7 +89,7 @@ fn channel_hit(ray: &MediumRay<'_>, n: usize, t: f32) -> Hit {
 /// cannot settle it. The trackers first prefetch the voxels of the following
 /// tentative collision, so that its fetch overlaps this one.
 #[inline(always)]
-fn test_channel(
+pub(crate) fn test_channel(
     ray: &MediumRay<'_>,
     n: usize,
     t: f32,

@@ -17,6 +17,7 @@
 
 use crate::medium::{MAX_CHANNELS, MediumRay};
 use crate::settings::{Blend, ShadowEstimator};
+use crate::trackers::test_channel;
 use crate::tracking::{Counters, Event, sample_t_maj, track_segment};
 use mdwt_core::Rng;
 
@@ -54,14 +55,7 @@ fn delta_per_channel(ray: &MediumRay<'_>, rng: &mut Rng, counters: &mut Counters
             let m = seg.majorant.get(k);
             let hit = track_segment(tau, seg.t0, seg.t1, m, rng, |t, next, rng| {
                 ray.prefetch(k, next);
-                // The null-collision test, the threshold `ξ·m` drawn first (see `is_real`).
-                let threshold = rng.next_f32() * m;
-                if ray.sigma_exceeds(k, t, threshold, counters) {
-                    Event::Stop
-                } else {
-                    counters.null_collisions += 1;
-                    Event::Null
-                }
+                test_channel(ray, k, t, m, rng, counters)
             });
             if hit.is_some() {
                 return 0.0;
