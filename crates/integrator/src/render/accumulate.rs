@@ -67,7 +67,26 @@ struct PixelAccum<'a> {
     samples: Option<&'a mut u64>,
 }
 
-impl PixelAccum<'_> {
+impl<'a> PixelAccum<'a> {
+    /// Pixel `i` of a band: its RGBA sums and its slots in the band's extra layers
+    /// (`slots` channel counters per pixel), where those layers are kept.
+    #[inline]
+    fn in_band(
+        rgba: &'a mut [f64; 8],
+        depth: Option<&'a mut [[f64; 2]]>,
+        channel: Option<&'a mut [u32]>,
+        samples: Option<&'a mut [u64]>,
+        i: usize,
+        slots: usize,
+    ) -> Self {
+        PixelAccum {
+            rgba,
+            depth: depth.map(|d| &mut d[i]),
+            channel: channel.map(|c| &mut c[i * slots..(i + 1) * slots]),
+            samples: samples.map(|s| &mut s[i]),
+        }
+    }
+
     /// Adds one sample's outcome; `first` replaces whatever the sums held.
     #[inline]
     fn add(&mut self, r: &SampleResult, first: bool) {
@@ -206,15 +225,15 @@ impl Accum {
                         for (i, rgba) in rgba.iter_mut().enumerate() {
                             let pixel = b * band + i;
                             let (px, py) = ((pixel % width) as u32, (pixel / width) as u32);
-                            let mut acc = PixelAccum {
+                            PixelAccum::in_band(
                                 rgba,
-                                depth: depth.as_deref_mut().map(|d| &mut d[i]),
-                                channel: channel
-                                    .as_deref_mut()
-                                    .map(|c| &mut c[i * slots..(i + 1) * slots]),
-                                samples: dsamples.as_deref_mut().map(|s| &mut s[i]),
-                            };
-                            acc.add(&sample(px, py, s, &mut counters), k == 0);
+                                depth.as_deref_mut(),
+                                channel.as_deref_mut(),
+                                dsamples.as_deref_mut(),
+                                i,
+                                slots,
+                            )
+                            .add(&sample(px, py, s, &mut counters), k == 0);
                         }
                     }
                     *done = k + 1;

@@ -296,15 +296,15 @@ impl PixelSums {
                     }
                     for (i, rgba) in rgba.iter_mut().enumerate() {
                         let pixel = first_pixel + b * band + i;
-                        let mut acc = PixelAccum {
+                        PixelAccum::in_band(
                             rgba,
-                            depth: depth.as_deref_mut().map(|d| &mut d[i]),
-                            channel: channel
-                                .as_deref_mut()
-                                .map(|c| &mut c[i * slots..(i + 1) * slots]),
-                            samples: dsamples.as_deref_mut().map(|s| &mut s[i]),
-                        };
-                        acc.add(&result(pixel), k == 0);
+                            depth.as_deref_mut(),
+                            channel.as_deref_mut(),
+                            dsamples.as_deref_mut(),
+                            i,
+                            slots,
+                        )
+                        .add(&result(pixel), k == 0);
                     }
                     *done = k + 1;
                 },
