@@ -141,24 +141,43 @@ fn one_dda(ray: &MediumRay<'_>, rng: &mut Rng, counters: &mut Counters) -> Optio
     }
     for seg in ray.segments(ray.per_channel(), ray.t1) {
         let maj = seg.majorant;
-        let mut t_near = seg.t1;
-        let mut hit = None;
-        for (k, tau) in tau[..n].iter_mut().enumerate() {
-            let m = maj.get(k);
-            let found = track_segment(tau, seg.t0, t_near, m, rng, |t, next, rng| {
-                ray.prefetch(k, next);
-                test_channel(ray, k, t, m, rng, counters)
-            });
-            if let Some(t) = found {
-                t_near = t;
-                hit = Some(k);
-            }
-        }
-        if let Some(k) = hit {
-            return Some(channel_hit(ray, k, t_near));
+        let (t0, t1) = (seg.t0, seg.t1);
+        if let Some((k, t)) =
+            nearest_in_segment(ray, t0, t1, &mut tau[..n], |k| maj.get(k), rng, counters)
+        {
+            return Some(channel_hit(ray, k, t));
         }
     }
     None
+}
+
+/// One segment of method #2: the channels tracked in turn over `[t0, t_near)` under
+/// their majorants `maj(k)`, each clock in `tau` carried on, `t_near` shrinking to each
+/// real collision found; the nearest `(channel, t)`, or `None` when the walk goes on.
+#[inline(always)]
+fn nearest_in_segment(
+    ray: &MediumRay<'_>,
+    t0: f32,
+    t1: f32,
+    tau: &mut [f32],
+    maj: impl Fn(usize) -> f32,
+    rng: &mut Rng,
+    counters: &mut Counters,
+) -> Option<(usize, f32)> {
+    let mut t_near = t1;
+    let mut hit = None;
+    for (k, tau) in tau.iter_mut().enumerate() {
+        let m = maj(k);
+        let found = track_segment(tau, t0, t_near, m, rng, |t, next, rng| {
+            ray.prefetch(k, next);
+            test_channel(ray, k, t, m, rng, counters)
+        });
+        if let Some(t) = found {
+            t_near = t;
+            hit = Some(k);
+        }
+    }
+    hit.map(|k| (k, t_near))
 }
 
 /// [`one_dda`] for a medium of `N` channels known at compile time: the same random
@@ -178,21 +197,10 @@ fn one_dda_n<const N: usize>(
         if maj.iter().all(|&m| m <= 0.0) {
             continue;
         }
-        let mut t_near = seg.t1;
-        let mut hit = None;
-        for (k, tau) in tau.iter_mut().enumerate() {
-            let m = maj[k];
-            let found = track_segment(tau, seg.t0, t_near, m, rng, |t, next, rng| {
-                ray.prefetch(k, next);
-                test_channel(ray, k, t, m, rng, counters)
-            });
-            if let Some(t) = found {
-                t_near = t;
-                hit = Some(k);
-            }
-        }
-        if let Some(k) = hit {
-            return Some(channel_hit(ray, k, t_near));
+        if let Some((k, t)) =
+            nearest_in_segment(ray, seg.t0, seg.t1, &mut tau, |k| maj[k], rng, counters)
+        {
+            return Some(channel_hit(ray, k, t));
         }
     }
     None
