@@ -149,6 +149,7 @@ pub fn load_scene(source: &Source, options: &Options) -> Result<Input, SetupErro
             let volume = Arc::new(loaded.volume);
             let mut s = Scene::from_volume(volume, complete(&tf_list));
             s.instances[0].macrocell_size = loaded.macrocell_size;
+            s.instances[0].unit_distance = loaded.unit_distance;
             s.instances[0].transform = loaded.transform;
             (s, path.display().to_string())
         }
@@ -524,6 +525,41 @@ mod tests {
             .unwrap()
             .to_string();
         assert!(e.starts_with("spacing: [1, -1, 1] must be positive"), "{e}");
+    }
+
+    #[test]
+    fn a_manifests_unit_distance_renders_as_the_option_does() {
+        let dir = tempfile::tempdir().unwrap();
+        let raw = dir.path().join("c_6x5x4_uint8.raw");
+        mdwt_io::write_raw(&raw, &VoxelData::from(voxels(5))).unwrap();
+        let manifest = |unit: &str| {
+            let path = dir.path().join(format!("v{unit}.json"));
+            let text = format!(r#"{{ "channels": [ {{ "uri": "c_6x5x4_uint8.raw" }} ] {unit} }}"#);
+            std::fs::write(&path, text).unwrap();
+            Source::Described(path)
+        };
+        let options = Options {
+            spp: 2,
+            width: Some(24),
+            ..Options::default()
+        };
+        let render = |source: &Source, options: &Options| {
+            let input = load(source, options).unwrap();
+            let s = settings_for(options, &input.scene);
+            let mut r = Renderer::new(&input.scene, s).unwrap();
+            r.render();
+            (input.scene.instances[0].unit_distance, r.image().pixels)
+        };
+        let (unit, own) = render(&manifest(r#", "unit_distance": 4"#), &options);
+        assert_eq!(unit, Some(4.0));
+        let flagged = Options {
+            unit_distance: Some(4.0),
+            ..options.clone()
+        };
+        let (_, by_option) = render(&manifest(""), &flagged);
+        let (_, unscaled) = render(&manifest(""), &options);
+        assert_eq!(own, by_option);
+        assert_ne!(own, unscaled, "a unit distance of 4 thins the medium");
     }
 
     #[test]

@@ -388,9 +388,8 @@ fn manifest_input(
             .macrocell
             .or(loaded.macrocell_size)
             .unwrap_or(crate::args::DEFAULT_MACROCELL),
-        // As the single-process load: the manifest's own unit distance is not applied
-        // (`mdwt_setup::load_scene` leaves the instance's unset).
-        unit_distance: view.unit_distance.unwrap_or(1.0),
+        // As the single-process load: `--unit-distance` over the manifest's own.
+        unit_distance: view.unit_distance.or(loaded.unit_distance).unwrap_or(1.0),
     };
     Ok(BrickInput {
         scene,
