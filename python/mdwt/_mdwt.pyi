@@ -70,7 +70,8 @@ class Renderer:
     - ``tfs=[tf, …]``: one transfer function per channel, in order: a TF file, a
       colour-map name (:func:`colormaps`) or a dict in the native JSON form; channels
       without one get distinct built-in maps.
-    - ``macrocell=8``: macrocell edge in voxels, over a scene's own.
+    - ``macrocell=8``: macrocell edge in voxels, over a scene's own (default: the
+      scene's, else chosen per volume).
     - ``width``, ``height``: image size (default 512 wide, the height from the camera's
       aspect; square without one).
     - ``spp=16``, ``method="1dda"`` (:func:`methods`), ``seed=0``.

@@ -8,6 +8,8 @@
 //! - [`FineMajorants`]: majorants of small cells looked up at a point, the second
 //!   level that lets trackers step the coarse grid and still reject most null
 //!   collisions without evaluating a density.
+//! - [`sizing`]: the macrocell size a volume gets when nobody chooses one, from a
+//!   cost model of steps against tentative collisions on the fine value ranges.
 //! - [`Dda`]: the traversal of a ray through the macrocell grid, yielding
 //!   [`Segment`]s `(cell, t0, t1)` in ray order. The integrator's medium turns these
 //!   into majorant segments `(t0, t1, majorants)` for its trackers, which never see a
@@ -24,6 +26,7 @@ pub mod dda;
 pub mod fine;
 pub mod macrocell;
 pub mod majorant;
+pub mod sizing;
 
 pub use bvh::{INSTANCE_LINEAR_SCAN_MAX, InstanceBvh, SurfaceHit, TriangleBvh};
 pub use dda::{Dda, Segment};

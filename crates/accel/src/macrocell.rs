@@ -121,6 +121,62 @@ impl MacrocellGrid {
             })
     }
 
+    /// The grid of macrocells `factor` times as large (`factor` 0 counts as 1), from
+    /// these ranges alone: a coarse cell's range is the union of its cells' ranges.
+    /// That is exactly what [`MacrocellGrid::build`] at the coarse size reads from the
+    /// voxels, since the one-voxel aprons of the cells a coarse cell holds cover
+    /// precisely its own apron, partial last cells included (`⌈⌈d/m⌉/f⌉ = ⌈d/(m·f)⌉`);
+    /// no voxel is read. Fails, before allocating, as [`MacrocellGrid::build`] does.
+    pub fn pooled(&self, factor: u32) -> Result<Self, GridError> {
+        let f = factor.max(1);
+        let size = self.size.checked_mul(f).ok_or(GridError::TooManyCells {
+            x: self.cell_dims.x,
+            y: self.cell_dims.y,
+            z: self.cell_dims.z,
+            size: u32::MAX,
+        })?;
+        let cell_dims = Self::cells_for(self.cell_dims, f)?;
+        let n = self.channels;
+        let count = cell_dims.as_u64vec3().element_product();
+        let what = || {
+            format!(
+                "macrocell grid of {}x{}x{} cells x {n} channels",
+                cell_dims.x, cell_dims.y, cell_dims.z
+            )
+        };
+        let empty = [f32::INFINITY, f32::NEG_INFINITY];
+        let mut ranges = memory::vec(what, count * n as u64, empty)?;
+        let per_slab = (cell_dims.x * cell_dims.y) as usize * n;
+        ranges
+            .par_chunks_mut(per_slab.max(1))
+            .enumerate()
+            .for_each(|(cz, slab)| {
+                let cz = cz as u32;
+                let fine_z = cz * f..((cz + 1) * f).min(self.cell_dims.z);
+                for z in fine_z {
+                    for y in 0..self.cell_dims.y {
+                        let cy = y / f;
+                        for x in 0..self.cell_dims.x {
+                            let fine = self.linear(UVec3::new(x, y, z)) as usize * n;
+                            let coarse = ((x / f + cell_dims.x * cy) as usize) * n;
+                            for k in 0..n {
+                                let [lo, hi] = self.ranges[fine + k];
+                                let o = &mut slab[coarse + k];
+                                o[0] = if lo < o[0] { lo } else { o[0] };
+                                o[1] = if hi > o[1] { hi } else { o[1] };
+                            }
+                        }
+                    }
+                }
+            });
+        Ok(Self {
+            cell_dims,
+            size,
+            channels: n,
+            ranges,
+        })
+    }
+
     /// The cells per axis of a grid of `size`-voxel macrocells (`size ≥ 1`) over a
     /// `dims` volume, or an error when they are more than a `u32` cell index can name.
     pub fn cells_for(dims: UVec3, size: u32) -> Result<UVec3, GridError> {
@@ -534,6 +590,19 @@ mod tests {
                 for k in 0..2 {
                     let (ra, rb) = (a.range(c, k), b.range(c, k));
                     proptest::prop_assert!(ra == rb || (ra[0] > ra[1] && rb[0] > rb[1]), "cell {} {:?} {:?}", c, ra, rb);
+                }
+            }
+            // Pooling the ranges of cells of `m` voxels gives those of cells of
+            // `m·f`, bit for bit, partial cells and empty ranges included.
+            let f = 1 + (seed % 5) as u32;
+            let pooled = a.pooled(f).unwrap();
+            let built = MacrocellGrid::build(&v, m * f).unwrap();
+            proptest::prop_assert_eq!(pooled.size(), m * f);
+            proptest::prop_assert_eq!(pooled.cell_dims(), built.cell_dims());
+            for c in 0..built.num_cells() {
+                for k in 0..2 {
+                    let (rp, rb) = (pooled.range(c, k), built.range(c, k));
+                    proptest::prop_assert!(rp == rb || (rp[0] > rp[1] && rb[0] > rb[1]), "pooled cell {} {:?} {:?}", c, rp, rb);
                 }
             }
         }

@@ -24,6 +24,8 @@ pub struct MethodTiming {
     pub null_per_sample: f64,
     /// Bytes of macrocell ranges and majorants.
     pub accel_bytes: usize,
+    /// The macrocell edge of each instance, as given or chosen.
+    pub macrocell_sizes: Vec<u32>,
 }
 
 /// Renders `scene` with each method at `settings.spp`, after one warm-up pass, and
@@ -59,6 +61,7 @@ pub fn time_methods(
             density_per_sample: s.density_samples as f64 / samples,
             null_per_sample: s.null_collisions as f64 / samples,
             accel_bytes: s.accel_bytes,
+            macrocell_sizes: s.macrocell_sizes.clone(),
         });
     }
     Ok(out)

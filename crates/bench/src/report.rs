@@ -28,6 +28,21 @@ pub fn methods(
     Ok(methods_table(label, settings, repeat, &timings))
 }
 
+/// The macrocell edge of the table's heading: the one every instance has, else the
+/// list; "chosen" when the renderer chose it.
+fn macrocell_label(settings: &RenderSettings, timings: &[MethodTiming]) -> String {
+    let sizes = timings.first().map_or(&[][..], |t| &t.macrocell_sizes[..]);
+    let sizes = match sizes {
+        [first, rest @ ..] if rest.iter().all(|s| s == first) => first.to_string(),
+        _ => format!("{sizes:?}"),
+    };
+    if settings.macrocell_size.is_none() {
+        format!("{sizes} (chosen)")
+    } else {
+        sizes
+    }
+}
+
 fn methods_table(
     label: &str,
     settings: &RenderSettings,
@@ -40,7 +55,7 @@ fn methods_table(
         settings.width,
         settings.height,
         settings.spp,
-        settings.macrocell_size,
+        macrocell_label(settings, timings),
         settings
             .threads
             .map_or("all".to_string(), |t| t.to_string()),
@@ -142,6 +157,7 @@ mod tests {
             density_per_sample: 5.04,
             null_per_sample: 4.66,
             accel_bytes: 1024,
+            macrocell_sizes: vec![16],
         }];
         let settings = RenderSettings {
             width: 16,
@@ -151,7 +167,7 @@ mod tests {
             ..RenderSettings::default()
         };
         let table = methods_table("demo", &settings, 3, &timings);
-        assert!(table.starts_with("scene: demo at 16x8, 4 spp, macrocell "));
+        assert!(table.starts_with("scene: demo at 16x8, 4 spp, macrocell 16 (chosen), "));
         assert!(table.contains(", 2 threads, fastest of 3\n\n| method |"));
         assert!(
             table.ends_with("| `1dda` | 0.1250 | 5.0 | 4.7 | 1024 |\n"),

@@ -308,7 +308,8 @@ typedef struct {
    */
   float spacing[3];
   /**
-   * Macrocell edge in voxels, over a scene's own; 0: the scene's, else 8.
+   * Macrocell edge in voxels, over a scene's own; 0: the scene's, else chosen per
+   * volume by the renderer.
    */
   uint32_t macrocell;
   /**

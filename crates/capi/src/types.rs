@@ -132,7 +132,8 @@ pub struct MdwtLoadOptions {
     pub scalar_type: u32,
     /// Voxel spacing, over the files' own; all 0: the files' own (else 1, 1, 1).
     pub spacing: [f32; 3],
-    /// Macrocell edge in voxels, over a scene's own; 0: the scene's, else 8.
+    /// Macrocell edge in voxels, over a scene's own; 0: the scene's, else chosen per
+    /// volume by the renderer.
     pub macrocell: u32,
     /// `tf_count` transfer functions, paired with the channels in order (channels past
     /// the end get distinct built-in colour maps). Each is NUL-terminated: TF JSON text

@@ -54,12 +54,14 @@ pub struct VolumeArgs {
     #[arg(long, value_name = "SX,SY,SZ", value_parser = parse_vec3, allow_hyphen_values = true)]
     pub spacing: Option<[f32; 3]>,
     /// Macrocell edge length in voxels, for every volume (over a scene's own
-    /// `macrocell_size`); default: the scene's, else 8.
+    /// `macrocell_size`); default: the scene's, else chosen per volume (8 for
+    /// distributed bricks).
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=4096))]
     pub macrocell: Option<u32>,
 }
 
-/// The macrocell size of volumes that set none and no `--macrocell` is given.
+/// The macrocell size of distributed bricks whose volume sets none and no
+/// `--macrocell` is given (single-process renders choose one per volume).
 pub const DEFAULT_MACROCELL: u32 = mdwt_setup::DEFAULT_MACROCELL;
 
 /// What to render and how to look at it: shared by `render` and `bench`.

@@ -14,7 +14,7 @@ use crate::args::InfoArgs;
 use crate::input;
 use glam::UVec3;
 use mdwt_core::Aabb;
-use mdwt_integrator::VolumeMedium;
+use mdwt_integrator::{FINE_BUDGET, FINE_CELL, VolumeMedium};
 use mdwt_io::volume_file::{Placement, VolumeFile, channel_label, type_text};
 use serde_json::{Value, json};
 
@@ -131,6 +131,9 @@ struct InstanceReport {
     spacing: glam::Vec3,
     channels: Vec<ChannelRow>,
     macrocell: u32,
+    /// Whether the renderer chose the macrocell size (nobody set one).
+    chosen: bool,
+    fine: Option<FineReport>,
     cell_dims: UVec3,
     cells: usize,
     empty: usize,
@@ -138,6 +141,14 @@ struct InstanceReport {
     ranges: usize,
     multi: usize,
     single: usize,
+}
+
+/// The fine majorant level of an instance.
+struct FineReport {
+    size: u32,
+    cell_dims: UVec3,
+    ranges: usize,
+    majorants: usize,
 }
 
 /// One channel's line in the instance table.
@@ -154,18 +165,14 @@ fn instance_report(
     scene: &mdwt_core::Scene,
 ) -> Result<InstanceReport, mdwt_integrator::MediumError> {
     let v = &inst.volume;
-    let macrocell = inst
-        .macrocell_size
-        .unwrap_or(crate::args::DEFAULT_MACROCELL);
     let unit = inst.resolved_unit_distance(None, scene.unit_distance);
-    let medium = VolumeMedium::new(
-        v.clone(),
-        inst.transform,
-        &inst.transfer_functions,
-        unit,
-        macrocell,
-    )?;
+    let tfs = &inst.transfer_functions;
+    let medium =
+        VolumeMedium::with_size(v.clone(), inst.transform, tfs, unit, inst.macrocell_size)?;
     let grid = medium.cells();
+    let macrocell = grid.size();
+    // Nobody set a size, and the fine level it is chosen from fits.
+    let chosen = inst.macrocell_size.is_none() && medium.fine_cell().is_some();
     let cells = grid.num_cells();
     let empty = (0..cells as u32)
         .filter(|&c| medium.majorants().sum(c) == 0.0)
@@ -184,6 +191,13 @@ fn instance_report(
             })
             .collect(),
         macrocell,
+        chosen,
+        fine: medium.fine_cell().map(|size| FineReport {
+            size,
+            cell_dims: v.dims().map(|d| d.div_ceil(size)),
+            ranges: medium.fine_bytes() - medium.fine_majorant_bytes(),
+            majorants: medium.fine_majorant_bytes(),
+        }),
         cell_dims: grid.cell_dims(),
         cells,
         empty,
@@ -236,13 +250,40 @@ impl InstanceReport {
         let (cd, count, empty) = (self.cell_dims, self.cells, self.empty);
         outln!(
             o,
-            "  macrocells: {} voxels per edge, grid {} x {} x {} = {count} cells, {empty} empty under the TFs ({:.1}%)",
+            "  macrocells: {} voxels per edge{}, grid {} x {} x {} = {count} cells, {empty} empty under the TFs ({:.1}%)",
             self.macrocell,
+            if self.chosen {
+                " (chosen for this volume)"
+            } else {
+                ""
+            },
             cd.x,
             cd.y,
             cd.z,
             100.0 * empty as f64 / count as f64
         );
+        match &self.fine {
+            Some(f) => {
+                outln!(
+                    o,
+                    "  fine level: {} voxels per edge, grid {} x {} x {}, {} MiB ({} bytes of ranges, {} of majorants)",
+                    f.size,
+                    f.cell_dims.x,
+                    f.cell_dims.y,
+                    f.cell_dims.z,
+                    mib(f.ranges + f.majorants),
+                    f.ranges,
+                    f.majorants
+                );
+            }
+            None => {
+                outln!(
+                    o,
+                    "  fine level: none (macrocells of {FINE_CELL} voxels or less, or over the {} MiB budget)",
+                    FINE_BUDGET >> 20
+                );
+            }
+        }
         let n = self.channels.len();
         let (base, ranges) = (self.base, self.ranges);
         outln!(
@@ -288,7 +329,13 @@ impl InstanceReport {
                 "non_finite": c.non_finite,
             })).collect::<Vec<_>>(),
             "macrocell": self.macrocell,
+            "macrocell_chosen": self.chosen,
             "macrocell_grid": self.cell_dims.to_array(),
+            "fine_level": self.fine.as_ref().map(|f| json!({
+                "size": f.size,
+                "grid": f.cell_dims.to_array(),
+                "bytes": { "ranges": f.ranges, "majorants": f.majorants },
+            })),
             "macrocells": self.cells,
             "empty_macrocells": self.empty,
             "bytes": {

@@ -48,7 +48,7 @@ pub fn run(a: RenderArgs) -> Result<ExitCode, CliError> {
     progress.finish();
     let outputs = Outputs {
         background: input.scene.background,
-        macrocell: macrocell_sizes(&input.scene),
+        macrocell: macrocell_sizes(&renderer.stats().macrocell_sizes),
         load_seconds: input.load_seconds,
         extra: serde_json::Map::new(),
     };
@@ -239,17 +239,12 @@ fn check_output(path: &Path) -> Result<(), CliError> {
     Ok(())
 }
 
-/// The macrocell edge the render used: one number when every instance shares it (the
-/// usual case), else one per instance.
-pub(crate) fn macrocell_sizes(scene: &mdwt_core::Scene) -> serde_json::Value {
-    let sizes: Vec<u32> = scene
-        .instances
-        .iter()
-        .map(|i| i.macrocell_size.unwrap_or(crate::args::DEFAULT_MACROCELL))
-        .collect();
-    match sizes.as_slice() {
+/// The macrocell edges the render used (one per instance): one number when every
+/// instance shares it (the usual case), else one per instance.
+pub(crate) fn macrocell_sizes(sizes: &[u32]) -> serde_json::Value {
+    match sizes {
         [first, rest @ ..] if rest.iter().all(|s| s == first) => (*first).into(),
-        [] => crate::args::DEFAULT_MACROCELL.into(),
+        [] => serde_json::Value::Null,
         _ => sizes.into(),
     }
 }

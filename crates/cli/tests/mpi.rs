@@ -186,7 +186,7 @@ fn reference_of(
         spp,
         seed,
         method: Method::OneDda,
-        macrocell_size: 4,
+        macrocell_size: Some(4),
         threads: Some(1),
         ..RenderSettings::default()
     };

@@ -129,7 +129,7 @@ fn plain_progress_reaches_a_job_log() {
         "--height",
         "256",
         "--spp",
-        "64",
+        "256",
         "--light",
         "-0.2,0.4,-1,1.6",
         "--threads",
@@ -147,13 +147,14 @@ fn plain_progress_reaches_a_job_log() {
         .collect();
     assert!(!lines.is_empty(), "no progress line: {}", run.describe());
     assert!(
-        lines[0].contains("/64 spp (") && lines[0].contains("spp/s") && lines[0].contains("eta"),
+        lines[0].contains("/256 spp (") && lines[0].contains("spp/s") && lines[0].contains("eta"),
         "{}",
         lines[0]
     );
-    // (Shown once a render is expected to take more than 0.8 s: 64 lit spp of 256² on one
-    // thread take about 2 s here, so a machine several times faster still shows one;
-    // unlit on all threads, as this test first did, became too fast.)
+    // (Shown once a render is expected to take more than 0.8 s: 256 lit spp of 256² on
+    // one thread take about 2.8 s here (December 2026), so a machine three times faster
+    // still shows one; unlit on all threads, as this test first did, and then 64 spp
+    // became too fast as the renderer did.)
     // `none` and --quiet print none.
     let brain = brain();
     for quiet in [&["--progress", "none"][..], &["--quiet"][..]] {
@@ -177,10 +178,27 @@ fn info_speaks_json() {
     assert_eq!(inst["dims"], serde_json::json!([99, 117, 95]));
     assert_eq!(inst["channels"].as_array().unwrap().len(), 3);
     assert_eq!(inst["channels"][0]["type"], "uint8");
-    assert_eq!(inst["macrocell"], 8);
-    assert_eq!(inst["macrocells"], 2340);
+    // Nobody sets a macrocell size: the renderer's choice for the brain's dense
+    // channels is the smallest candidate, over the 2-voxel fine level.
+    assert_eq!(inst["macrocell"], 4);
+    assert_eq!(inst["macrocell_chosen"], true);
+    assert_eq!(inst["macrocells"], 25 * 30 * 24);
+    assert_eq!(inst["fine_level"]["size"], 2);
+    assert_eq!(inst["fine_level"]["grid"], serde_json::json!([50, 59, 48]));
     assert_eq!(inst["bytes"]["voxels"], 3 * 99 * 117 * 95);
     assert_eq!(doc["scene"]["instances"], 1);
+    // A size given is the size used.
+    let run = mdwt.run(["info", &brain(), "--json", "--macrocell", "8"]);
+    run.assert_success();
+    let doc: Value = serde_json::from_str(&run.stdout).expect("one JSON document");
+    let inst = &doc["instances"][0];
+    assert_eq!(inst["macrocell"], 8);
+    assert_eq!(inst["macrocell_chosen"], false);
+    assert_eq!(inst["macrocells"], 2340);
+    // Macrocells of the fine cells' size have no fine level.
+    let run = mdwt.run(["info", &brain(), "--json", "--macrocell", "2"]);
+    let doc: Value = serde_json::from_str(&run.stdout).expect("one JSON document");
+    assert_eq!(doc["instances"][0]["fine_level"], Value::Null);
 }
 
 #[test]

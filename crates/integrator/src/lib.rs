@@ -43,7 +43,9 @@ mod transmittance;
 mod world;
 
 pub use error::{MediumError, RenderError};
-pub use medium::{FINE_BUDGET, FINE_CELL, MAX_CHANNELS, MAX_DEPTH_PER_VOXEL, VolumeMedium};
+pub use medium::{
+    FALLBACK_MACROCELL, FINE_BUDGET, FINE_CELL, MAX_CHANNELS, MAX_DEPTH_PER_VOXEL, VolumeMedium,
+};
 pub use render::{
     AbortHandle, BrickMedium, BrickRenderer, Collectives, DistributedError, PassOutcome, PixelSums,
     RenderStats, Renderer, SampleResult, SampleSet, SumsError, SumsMerge, SumsPart, SumsPartMut,

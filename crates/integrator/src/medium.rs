@@ -63,6 +63,11 @@ pub const FINE_CELL: u32 = 2;
 /// were measured slower than none on the 4 × 512³ volume (BENCHMARKS.md).
 pub const FINE_BUDGET: u64 = 64 << 20;
 
+/// The macrocell edge (voxels) of a volume whose size nobody chose and whose fine
+/// level does not fit in [`FINE_BUDGET`], which the size choice reads: the paper's
+/// and the earlier default.
+pub const FALLBACK_MACROCELL: u32 = 8;
+
 /// One volume instance ready to be tracked. Rays are traced in the volume's *grid
 /// space* (voxel units, box `[0, X] × [0, Y] × [0, Z]`): the world ray is mapped by the
 /// inverse instance transform and the spacing, and its direction is not renormalised,
@@ -140,6 +145,37 @@ impl VolumeMedium {
         Self::with_cells(volume, transform, tfs, unit_distance, cells)
     }
 
+    /// As a render prepares an instance: macrocells of `macrocell_size` voxels, or
+    /// when that is `None` of the size chosen for the volume
+    /// ([`VolumeMedium::chosen_cells`]) where its fine level fits in [`FINE_BUDGET`],
+    /// else of [`FALLBACK_MACROCELL`].
+    pub fn with_size(
+        volume: Arc<Volume>,
+        transform: Affine3A,
+        tfs: &[TransferFunction],
+        unit_distance: f32,
+        macrocell_size: Option<u32>,
+    ) -> Result<Self, MediumError> {
+        let size = match macrocell_size {
+            Some(size) => size,
+            None => match Self::fine_cells(&volume)? {
+                Some(fine) => {
+                    let cells = Self::chosen_cells(&volume, transform, tfs, unit_distance, &fine)?;
+                    return Self::with_shared_cells(
+                        volume,
+                        transform,
+                        tfs,
+                        unit_distance,
+                        Arc::new(cells),
+                        Some(fine),
+                    );
+                }
+                None => FALLBACK_MACROCELL,
+            },
+        };
+        Self::new(volume, transform, tfs, unit_distance, size)
+    }
+
     /// The fine value ranges a medium of `volume` on macrocells of `macrocell_size`
     /// voxels uses ([`FINE_CELL`]-voxel cells), or `None` when it has no fine level
     /// (they would not fit in [`FINE_BUDGET`], or the macrocells are not coarser).
@@ -149,14 +185,50 @@ impl VolumeMedium {
         volume: &Volume,
         macrocell_size: u32,
     ) -> Result<Option<Arc<MacrocellGrid>>, MediumError> {
-        let wanted = macrocell_size.max(1) > FINE_CELL
-            && FineMajorants::bytes_for(volume.dims(), volume.num_channels(), FINE_CELL)
-                <= FINE_BUDGET;
-        Ok(if wanted {
+        if macrocell_size.max(1) > FINE_CELL {
+            Self::fine_cells(volume)
+        } else {
+            Ok(None)
+        }
+    }
+
+    /// The fine value ranges of `volume` ([`FINE_CELL`]-voxel cells) whatever the
+    /// macrocell size, or `None` when they would not fit in [`FINE_BUDGET`]: the fine
+    /// level of every macrocell size above [`FINE_CELL`], and what
+    /// [`VolumeMedium::chosen_cells`] chooses a size from.
+    pub fn fine_cells(volume: &Volume) -> Result<Option<Arc<MacrocellGrid>>, MediumError> {
+        let fits = FineMajorants::bytes_for(volume.dims(), volume.num_channels(), FINE_CELL)
+            <= FINE_BUDGET;
+        Ok(if fits {
             Some(Arc::new(MacrocellGrid::build(volume, FINE_CELL)?))
         } else {
             None
         })
+    }
+
+    /// The macrocell ranges of the size ([`mdwt_accel::sizing::CANDIDATE_SIZES`]) that
+    /// the traversal cost model of [`mdwt_accel::sizing`] finds cheapest for `volume`
+    /// placed by `transform` under `tfs` and `unit_distance` (as [`VolumeMedium::new`]
+    /// takes them), pooled from its fine ranges `fine` ([`VolumeMedium::fine_cells`]):
+    /// the same ranges a build at that size reads, without reading a voxel.
+    pub fn chosen_cells(
+        volume: &Volume,
+        transform: Affine3A,
+        tfs: &[TransferFunction],
+        unit_distance: f32,
+        fine: &MacrocellGrid,
+    ) -> Result<MacrocellGrid, MediumError> {
+        check_channels(volume, tfs)?;
+        check_cells(volume, fine)?;
+        let ranges: Vec<_> = volume.channels().iter().map(|c| c.range()).collect();
+        let baked = bake(&ranges, tfs, unit_distance);
+        let m = (transform * Affine3A::from_scale(volume.spacing())).matrix3;
+        let voxel_length = (m.x_axis.length() + m.y_axis.length() + m.z_axis.length()) / 3.0;
+        match mdwt_accel::sizing::choose_size(fine, &baked, voxel_length)? {
+            Some((cells, _)) => Ok(cells),
+            // Fine cells that divide no candidate (not the FINE_CELL level).
+            None => Ok(MacrocellGrid::build(volume, FALLBACK_MACROCELL)?),
+        }
     }
 
     /// As [`VolumeMedium::new`] with macrocell ranges built beforehand (for `volume`,

@@ -181,8 +181,9 @@ pub struct RenderSettings {
     pub method: Method,
     /// Seed of every random decision: same seed, same bytes.
     pub seed: u64,
-    /// Macrocell edge in voxels, for instances that do not set their own.
-    pub macrocell_size: u32,
+    /// Macrocell edge in voxels, for instances that do not set their own; `None`
+    /// chooses one per volume ([`VolumeMedium::chosen_cells`](crate::VolumeMedium::chosen_cells)).
+    pub macrocell_size: Option<u32>,
     /// Background colour; `None` uses the scene's, else black.
     pub background: Option<Vec3>,
     /// World units per unit of TF opacity; `None` uses the scene's, else 1.
@@ -230,7 +231,7 @@ impl Default for RenderSettings {
             spp: 16,
             method: Method::OneDda,
             seed: 0,
-            macrocell_size: 8,
+            macrocell_size: None,
             background: None,
             unit_distance: None,
             threads: None,
@@ -258,7 +259,7 @@ impl RenderSettings {
         if (width as u64) * (height as u64) > (1 << 26) {
             return Err(SettingsError::ImageTooLarge { width, height });
         }
-        if self.macrocell_size == 0 {
+        if self.macrocell_size == Some(0) {
             return Err(SettingsError::ZeroMacrocell);
         }
         if let Some(d) = self.unit_distance.filter(|d| !(d.is_finite() && *d > 0.0)) {

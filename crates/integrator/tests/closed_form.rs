@@ -44,7 +44,7 @@ fn render(scene: &Scene, method: Method, spp: u32, bg: Vec3) -> ([f64; 4], [f64;
         jitter: false,
         background: Some(bg),
         seed: 11,
-        macrocell_size: 3,
+        macrocell_size: Some(3),
         ..RenderSettings::default()
     };
     render_pixel(scene, settings)
@@ -144,7 +144,7 @@ fn marchers_are_exact_on_a_box_whose_length_is_a_whole_number_of_steps() {
             jitter: false,
             step: Some(0.5),
             early_termination: 2.0,
-            macrocell_size: 3,
+            macrocell_size: Some(3),
             ..RenderSettings::default()
         };
         let mut r = Renderer::new(&s, settings).unwrap();

@@ -34,7 +34,7 @@ fn settings(method: Method, threads: usize, spp: u32) -> RenderSettings {
         spp,
         method,
         seed: 0xdec0de,
-        macrocell_size: 4,
+        macrocell_size: Some(4),
         background: Some(Vec3::new(0.1, 0.2, 0.3)),
         threads: Some(threads),
         jitter: true,
@@ -121,4 +121,44 @@ fn passes_add_up_to_one_pass() {
             "{m}: a different seed should give a different image"
         );
     }
+}
+
+/// A macrocell size nobody sets is chosen per volume (a candidate of
+/// `mdwt_accel::sizing`), reported in the stats, and its grid is the one that size
+/// given builds: the same bytes. Instances of one volume with different TFs may choose
+/// differently, and each gets its own choice.
+#[test]
+fn a_chosen_macrocell_size_renders_as_that_size_given() {
+    let mut scene = scene();
+    let mut second = scene.instances[0].clone();
+    second.transform = Affine3A::from_translation(Vec3::new(0.0, 9.5, 0.0));
+    // Nearly transparent: the cheapest grid is the coarsest.
+    second.transfer_functions = second
+        .transfer_functions
+        .iter()
+        .map(|t| t.clone().with_opacity_scale(1e-4))
+        .collect();
+    scene.instances.push(second);
+    let chosen = |scene: &Scene| {
+        let s = RenderSettings {
+            macrocell_size: None,
+            ..settings(Method::OneDda, 2, 4)
+        };
+        let mut r = Renderer::new(scene, s).unwrap();
+        r.render();
+        (r.stats().macrocell_sizes.clone(), r.image())
+    };
+    let (sizes, auto) = chosen(&scene);
+    assert_eq!(sizes.len(), 2);
+    assert!(
+        sizes.iter().all(|s| [4, 8, 16, 32].contains(s)),
+        "{sizes:?}"
+    );
+    assert_eq!(sizes[1], 32, "a nearly transparent instance: {sizes:?}");
+    for (i, &size) in sizes.iter().enumerate() {
+        scene.instances[i].macrocell_size = Some(size);
+    }
+    let (given, fixed) = chosen(&scene);
+    assert_eq!(given, sizes);
+    assert_same_bits("chosen vs given macrocell sizes", &auto, &fixed);
 }

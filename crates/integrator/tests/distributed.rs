@@ -124,7 +124,7 @@ fn settings(method: Method, seed: u64, spp: u32) -> RenderSettings {
         spp,
         method,
         seed,
-        macrocell_size: 4,
+        macrocell_size: Some(4),
         background: Some(Vec3::new(0.1, 0.15, 0.2)),
         shadow_estimator: ShadowEstimator::Ratio,
         threads: Some(1),
@@ -138,7 +138,7 @@ fn bricks_of(scene: &Scene, s: &RenderSettings, rank: usize, parts: usize) -> Ve
     let apron = brick::apron(s.gradient_shading);
     let mut out = Vec::new();
     for (i, inst) in scene.instances.iter().enumerate() {
-        let m = inst.macrocell_size.unwrap_or(s.macrocell_size);
+        let m = inst.macrocell_size.or(s.macrocell_size).unwrap();
         let unit = inst.resolved_unit_distance(s.unit_distance, scene.unit_distance);
         let v = &inst.volume;
         let whole = VolumeMedium::new(v.clone(), inst.transform, &inst.transfer_functions, unit, m)

@@ -32,7 +32,7 @@ fn settings(method: Method, estimator: ShadowEstimator, spp: u32) -> RenderSetti
         shadow_estimator: estimator,
         background: Some(Vec3::ZERO),
         seed: 3,
-        macrocell_size: 2,
+        macrocell_size: Some(2),
         ..RenderSettings::default()
     }
 }

@@ -35,7 +35,7 @@ fn settings(method: Method, seed: u64, unit_distance: f32) -> RenderSettings {
         spp: SPP,
         method,
         seed,
-        macrocell_size: 3,
+        macrocell_size: Some(3),
         background: Some(Vec3::from(BG)),
         unit_distance: Some(unit_distance),
         jitter: true,

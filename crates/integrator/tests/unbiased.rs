@@ -114,7 +114,7 @@ fn settings(method: Method, seed: u64) -> RenderSettings {
         spp: SPP,
         method,
         seed,
-        macrocell_size: 4,
+        macrocell_size: Some(4),
         background: Some(Vec3::from(BG)),
         unit_distance: Some(UNIT),
         threads: None,
@@ -429,7 +429,7 @@ fn one_channel_methods_equal_plain_woodcock() {
         spp,
         method,
         seed,
-        macrocell_size: 3,
+        macrocell_size: Some(3),
         background: Some(Vec3::from(bg)),
         unit_distance: None,
         threads: None,
@@ -671,7 +671,7 @@ fn macrocell_size_does_not_change_the_expectation() {
             render(
                 &scene,
                 RenderSettings {
-                    macrocell_size: size,
+                    macrocell_size: Some(size),
                     unit_distance: Some(1.0),
                     ..settings(m, seed)
                 },

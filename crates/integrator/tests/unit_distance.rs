@@ -50,7 +50,7 @@ fn alpha(scene: &Scene, method: Method, unit_distance: Option<f32>) -> (f64, f64
         jitter: false,
         seed: 29,
         unit_distance,
-        macrocell_size: 3,
+        macrocell_size: Some(3),
         ..RenderSettings::default()
     };
     let mut r = Renderer::new(scene, settings).unwrap();

@@ -2,7 +2,7 @@
 //! transfer functions, defaults and warnings whichever front end asks.
 
 use crate::SetupError;
-use crate::options::{DEFAULT_MACROCELL, Naming, Options, TfSpec};
+use crate::options::{Naming, Options, TfSpec};
 use glam::{UVec3, Vec3};
 use mdwt_core::{Channel, Scene, TransferFunction, Volume};
 use mdwt_io::IoError;
@@ -179,8 +179,8 @@ pub fn load_scene(source: &Source, options: &Options) -> Result<Input, SetupErro
 }
 
 /// The loaded scene with the checks and defaults every source gets: warnings about
-/// non-finite voxels, and the macrocell size (the option's over the scene's own, else
-/// [`DEFAULT_MACROCELL`]).
+/// non-finite voxels, and the macrocell size (the option's over the scene's own; with
+/// neither, the renderer chooses one per volume).
 pub fn finish(
     mut scene: Scene,
     label: String,
@@ -200,10 +200,7 @@ pub fn finish(
         }
     }
     for inst in &mut scene.instances {
-        inst.macrocell_size = options
-            .macrocell
-            .or(inst.macrocell_size)
-            .or(Some(DEFAULT_MACROCELL));
+        inst.macrocell_size = options.macrocell.or(inst.macrocell_size);
     }
     Input {
         scene,
@@ -498,7 +495,7 @@ mod tests {
             let input = load(source, options).unwrap();
             let s = settings_for(options, &input.scene);
             let inst = &input.scene.instances[0];
-            assert_eq!(inst.macrocell_size, Some(DEFAULT_MACROCELL));
+            assert_eq!(inst.macrocell_size, None, "chosen by the renderer");
             assert_eq!(inst.transfer_functions.len(), 2);
             let mut r = Renderer::new(&input.scene, s).unwrap();
             r.render();

@@ -79,7 +79,9 @@ pub struct Options {
     /// Voxel spacing, over the files' own (`--spacing`).
     pub spacing: Option<Vec3>,
     /// Macrocell edge in voxels for every volume, over a scene's own (`--macrocell`);
-    /// default: the scene's, else [`DEFAULT_MACROCELL`].
+    /// default: the scene's, else the renderer chooses one per volume
+    /// (`mdwt_integrator::VolumeMedium::chosen_cells`; [`DEFAULT_MACROCELL`] for
+    /// distributed bricks).
     pub macrocell: Option<u32>,
     /// Transfer functions paired with the channels in order (`--tf`); channels past
     /// the end get the built-in map of their index.
@@ -120,7 +122,8 @@ pub struct Options {
     pub aovs: Aovs,
 }
 
-/// The macrocell size of volumes that set none when no option sets one.
+/// The macrocell size of distributed bricks (which are cut along macrocells before any
+/// medium exists to choose one) when neither the volume nor an option sets one.
 pub const DEFAULT_MACROCELL: u32 = 8;
 
 /// Samples per pixel when none are asked for.

@@ -1,6 +1,6 @@
 //! From the options to render settings, the image size completed from the camera.
 
-use crate::options::{DEFAULT_MACROCELL, Options};
+use crate::options::Options;
 use mdwt_core::Scene;
 use mdwt_integrator::RenderSettings;
 
@@ -15,7 +15,7 @@ pub fn settings(options: &Options) -> RenderSettings {
         spp: options.spp,
         method: options.method,
         seed: options.seed,
-        macrocell_size: options.macrocell.unwrap_or(DEFAULT_MACROCELL),
+        macrocell_size: options.macrocell,
         background: options.background,
         unit_distance: options.unit_distance,
         threads: options.threads,

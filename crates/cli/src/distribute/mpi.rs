@@ -450,7 +450,7 @@ fn samples(a: &RenderArgs, comm: &Comm) -> Result<ExitCode, Stop> {
     let extra = distributed_stats("samples", ranks, &reports, wall, passes, pass_bytes, reduce);
     let outputs = Outputs {
         background: input.scene.background,
-        macrocell: render_cmd::macrocell_sizes(&input.scene),
+        macrocell: render_cmd::macrocell_sizes(&renderer.stats().macrocell_sizes),
         load_seconds: input.load_seconds,
         extra,
     };

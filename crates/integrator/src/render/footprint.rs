@@ -156,7 +156,7 @@ mod tests {
                 height: 30,
                 spp: 1,
                 method: Method::OneDda,
-                macrocell_size: 4,
+                macrocell_size: Some(4),
                 background: Some(Vec3::new(0.1, 0.2, 0.3)),
                 threads: Some(1),
                 jitter: true,

@@ -51,6 +51,9 @@ pub struct RenderStats {
     pub accel_bytes: usize,
     /// Seconds spent building the instance and triangle BVHs (part of `build_seconds`).
     pub bvh_seconds: f64,
+    /// The macrocell edge (voxels) of each instance: its own, the settings', or the
+    /// one chosen for its volume.
+    pub macrocell_sizes: Vec<u32>,
 }
 
 /// One camera sample's outcome.

@@ -47,10 +47,10 @@ pub(super) fn prepare(scene: &Scene, settings: &RenderSettings) -> Result<Prepar
         .or(scene.background)
         .unwrap_or(Vec3::ZERO);
     let start = Instant::now();
-    // Per volume and macrocell size: the macrocell ranges and the fine ranges, built
-    // once and shared by every instance of the volume.
-    type Ranges = (Arc<MacrocellGrid>, Option<Arc<MacrocellGrid>>);
-    let mut shared: HashMap<(usize, u32), Ranges> = HashMap::new();
+    // Per volume: the fine ranges; per volume and macrocell size: the macrocell
+    // ranges. Each is built once and shared by every instance of the volume.
+    let mut fine_of: HashMap<usize, Option<Arc<MacrocellGrid>>> = HashMap::new();
+    let mut cells_of: HashMap<(usize, u32), Arc<MacrocellGrid>> = HashMap::new();
     let mut media = Vec::with_capacity(scene.instances.len());
     let mut accel_bytes = 0;
     for (i, inst) in scene.instances.iter().enumerate() {
@@ -59,26 +59,57 @@ pub(super) fn prepare(scene: &Scene, settings: &RenderSettings) -> Result<Prepar
             source,
         };
         let tfs = complete_tfs(i, inst.volume.num_channels(), &inst.transfer_functions)?;
-        let size = inst
-            .macrocell_size
-            .unwrap_or(settings.macrocell_size)
-            .max(1);
-        let key = (Arc::as_ptr(&inst.volume) as usize, size);
-        let (cells, fine) = match shared.get(&key) {
-            Some(c) => c.clone(),
-            None => {
-                let c = pool.install(|| MacrocellGrid::build(&inst.volume, size));
-                let c = Arc::new(c.map_err(|e| medium_error(e.into()))?);
-                let f = pool.install(|| VolumeMedium::fine_cells_for(&inst.volume, size));
-                let f = f.map_err(medium_error)?;
-                accel_bytes += c.bytes() + f.as_ref().map_or(0, |f| f.bytes());
-                shared.insert(key, (c.clone(), f.clone()));
-                (c, f)
-            }
-        };
         // SPEC section 2: the unit distance belongs to each volume.
         let unit_distance =
             inst.resolved_unit_distance(settings.unit_distance, scene.unit_distance);
+        let volume = Arc::as_ptr(&inst.volume) as usize;
+        let chosen = inst.macrocell_size.or(settings.macrocell_size);
+        let needs_fine = chosen.is_none_or(|s| s > crate::medium::FINE_CELL);
+        let fine_all = match fine_of.get(&volume) {
+            _ if !needs_fine => None,
+            Some(f) => f.clone(),
+            None => {
+                let f = pool.install(|| VolumeMedium::fine_cells(&inst.volume));
+                let f = f.map_err(medium_error)?;
+                accel_bytes += f.as_ref().map_or(0, |f| f.bytes());
+                fine_of.insert(volume, f.clone());
+                f
+            }
+        };
+        let (size, pooled) = match (chosen, &fine_all) {
+            (Some(size), _) => (size.max(1), None),
+            (None, None) => (crate::medium::FALLBACK_MACROCELL, None),
+            (None, Some(fine)) => {
+                let c = pool.install(|| {
+                    VolumeMedium::chosen_cells(
+                        &inst.volume,
+                        inst.transform,
+                        &tfs,
+                        unit_distance,
+                        fine,
+                    )
+                });
+                let c = c.map_err(medium_error)?;
+                (c.size(), Some(c))
+            }
+        };
+        let cells = match cells_of.get(&(volume, size)) {
+            Some(c) => c.clone(),
+            None => {
+                let c = match pooled {
+                    Some(c) => c,
+                    None => pool
+                        .install(|| MacrocellGrid::build(&inst.volume, size))
+                        .map_err(|e| medium_error(e.into()))?,
+                };
+                let c = Arc::new(c);
+                accel_bytes += c.bytes();
+                cells_of.insert((volume, size), c.clone());
+                c
+            }
+        };
+        // The fine level serves macrocells coarser than its cells.
+        let fine = fine_all.filter(|_| size > crate::medium::FINE_CELL);
         let medium = pool.install(|| {
             VolumeMedium::with_shared_cells(
                 inst.volume.clone(),
@@ -117,6 +148,7 @@ pub(super) fn prepare(scene: &Scene, settings: &RenderSettings) -> Result<Prepar
         build_seconds: start.elapsed().as_secs_f64(),
         bvh_seconds: world.bvh_seconds,
         accel_bytes,
+        macrocell_sizes: world.media.iter().map(|m| m.cells().size()).collect(),
         ..Default::default()
     };
     let nyquist = world

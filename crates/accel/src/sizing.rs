@@ -1,0 +1,186 @@
+//! Choosing a volume's macrocell size when nobody else does: a cost model of the
+//! traversal evaluated on the fine value ranges, for every candidate size at once.
+//!
+//! A tracker pays for two things the macrocell size trades against each other: DDA
+//! steps (one per macrocell a ray crosses, fewer for larger cells) and tentative
+//! collisions (one per unit of majorant optical depth, more for larger cells, whose
+//! majorants are looser). Per unit of ray length through a region, for rays in every
+//! direction, a grid of edge `S` voxels costs `1.5 / S` steps (1.5 is the mean of
+//! `|d_x| + |d_y| + |d_z|` over unit directions) and `Σ_n M_n` tentative collisions.
+//! Summed over the volume (steps over the occupied box, which is all a ray is walked
+//! through), the model is
+//!
+//! `cost(S) = 1.5 · V_occupied(S) / S + COLLISION_COST · Σ_cells V_cell · Σ_n M_n(S) · h`
+//!
+//! with volumes in voxels (partial last cells clipped to the volume, to within a fine
+//! cell) and `h` the world length of a voxel (majorants are per world unit). Tentative
+//! collisions that the fine level or the density then reject cost the same at every
+//! size, so only the difference between sizes matters, and the model needs no
+//! transmittance: both terms stop where rays stop.
+
+use crate::macrocell::{GridError, MacrocellGrid};
+use crate::majorant::MajorantGrid;
+use glam::UVec3;
+use mdwt_core::BakedTf;
+
+/// The macrocell edges (voxels) the choice is made among.
+pub const CANDIDATE_SIZES: [u32; 4] = [4, 8, 16, 32];
+
+/// The cost of one tentative collision in DDA steps: measured on the two workloads of
+/// BENCHMARKS.md whose best sizes differ (the Mitsuba blobs, best at 16, and the
+/// 3-channel brain, best at 4), from the change in render time, DDA segments and
+/// tentative collisions between neighbouring sizes: 4.2 ns a step, 14 ns a collision
+/// on both.
+pub const COLLISION_COST: f64 = 3.4;
+
+/// The modelled cost of one candidate size.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SizeCost {
+    /// Macrocell edge in voxels.
+    pub size: u32,
+    /// DDA steps, per unit of ray length, summed over the volume.
+    pub steps: f64,
+    /// Tentative collisions, likewise.
+    pub collisions: f64,
+}
+
+impl SizeCost {
+    /// The model's total, in DDA steps.
+    pub fn total(&self) -> f64 {
+        self.steps + COLLISION_COST * self.collisions
+    }
+}
+
+/// The candidate size of least modelled cost (ties: the larger) for a volume whose value ranges on small
+/// cells are `fine` (every candidate a multiple of its cell size is considered; none:
+/// `None`), under `tfs` (one per channel) with voxels `voxel_length` world units long,
+/// with the macrocell ranges of that size (pooled from `fine`, exactly what a build at
+/// that size reads) and every candidate's cost.
+pub fn choose_size(
+    fine: &MacrocellGrid,
+    tfs: &[BakedTf],
+    voxel_length: f32,
+) -> Result<Option<(MacrocellGrid, Vec<SizeCost>)>, GridError> {
+    let mut best: Option<(MacrocellGrid, f64)> = None;
+    let mut costs = Vec::new();
+    let h = voxel_length as f64;
+    // The volume's extent to within a fine cell.
+    let extent = fine.cell_dims() * fine.size();
+    for size in CANDIDATE_SIZES {
+        if size <= fine.size() || size % fine.size() != 0 {
+            continue;
+        }
+        let cells = fine.pooled(size / fine.size())?;
+        let majorants = MajorantGrid::build(&cells, tfs)?;
+        // Voxels of the box of cells [lo, hi], partial last cells clipped.
+        let voxels = |lo: UVec3, hi: UVec3| {
+            let end = ((hi + 1) * size).min(extent);
+            (end - (lo * size).min(end)).as_dvec3().element_product()
+        };
+        let d = cells.cell_dims();
+        let mut collisions = 0.0;
+        for z in 0..d.z {
+            for y in 0..d.y {
+                for x in 0..d.x {
+                    let c = UVec3::new(x, y, z);
+                    collisions += majorants.sum(cells.linear(c)) as f64 * voxels(c, c);
+                }
+            }
+        }
+        collisions *= h;
+        let occupied = majorants
+            .occupied_cells()
+            .map_or(0.0, |[lo, hi]| voxels(lo, hi));
+        let cost = SizeCost {
+            size,
+            steps: 1.5 * occupied / size as f64,
+            collisions,
+        };
+        costs.push(cost);
+        // A tie goes to the larger size (less memory, an empty volume's 32); a
+        // non-finite total (absurd majorants) never wins over a finite one.
+        let total = cost.total();
+        if best
+            .as_ref()
+            .is_none_or(|(_, b)| total <= *b || !b.is_finite())
+        {
+            best = Some((cells, total));
+        }
+    }
+    Ok(best.map(|(cells, _)| (cells, costs)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3;
+    use mdwt_core::{Channel, TransferFunction, Volume, VoxelData};
+    use std::sync::Arc;
+
+    /// A 64³ volume: `inside` in a ball of radius `r` voxels around the centre, 0
+    /// elsewhere.
+    fn ball(r: f32, inside: u8) -> Volume {
+        let d = UVec3::splat(64);
+        let v: Vec<u8> = (0..64u32 * 64 * 64)
+            .map(|i| {
+                let p = Vec3::new((i % 64) as f32, (i / 64 % 64) as f32, (i / 4096) as f32);
+                if (p - Vec3::splat(31.5)).length() < r {
+                    inside
+                } else {
+                    0
+                }
+            })
+            .collect();
+        let ch = Channel::new("b", d, VoxelData::U8(v.into())).unwrap();
+        Volume::new(d, Vec3::ONE, vec![Arc::new(ch)]).unwrap()
+    }
+
+    fn choose(volume: &Volume, opacity: f32) -> (u32, Vec<SizeCost>) {
+        let tf = TransferFunction::new(vec![[0.0, 1.0, 1.0, 1.0]], vec![[0.0, 0.0], [1.0, 1.0]])
+            .with_opacity_scale(opacity);
+        let baked = BakedTf::new(&tf, volume.channels()[0].range(), 1.0);
+        let fine = MacrocellGrid::build(volume, 2).unwrap();
+        let (cells, costs) = choose_size(&fine, &[baked], 1.0).unwrap().unwrap();
+        let built = MacrocellGrid::build(volume, cells.size()).unwrap();
+        for c in 0..built.num_cells() {
+            assert_eq!(cells.range(c, 0), built.range(c, 0));
+        }
+        (cells.size(), costs)
+    }
+
+    #[test]
+    fn thin_media_get_large_cells_and_dense_ones_small_cells() {
+        let v = ball(20.0, 255);
+        let (thin, costs) = choose(&v, 0.001);
+        assert_eq!(thin, 32, "{costs:?}");
+        let (dense, costs) = choose(&v, 5.0);
+        assert_eq!(dense, 4, "{costs:?}");
+        // Collisions never fall with the size: a cell's majorant bounds its parts'.
+        for w in costs.windows(2) {
+            assert!(w[0].size < w[1].size);
+            assert!(w[0].collisions <= w[1].collisions);
+        }
+    }
+
+    #[test]
+    fn an_empty_volume_costs_nothing_and_takes_the_largest_candidate() {
+        let (size, costs) = choose(&ball(20.0, 0), 1.0);
+        assert!(costs.iter().all(|c| c.total() == 0.0));
+        assert_eq!(size, 32);
+    }
+
+    #[test]
+    fn only_multiples_of_the_fine_cell_are_candidates() {
+        let v = ball(10.0, 100);
+        let fine = MacrocellGrid::build(&v, 8).unwrap();
+        let tf = TransferFunction::new(vec![[0.0, 1.0, 1.0, 1.0]], vec![[0.0, 0.0], [1.0, 1.0]]);
+        let baked = BakedTf::new(&tf, v.channels()[0].range(), 1.0);
+        let (_, costs) = choose_size(&fine, std::slice::from_ref(&baked), 1.0)
+            .unwrap()
+            .unwrap();
+        let sizes: Vec<u32> = costs.iter().map(|c| c.size).collect();
+        assert_eq!(sizes, vec![16, 32]);
+        let coarse = MacrocellGrid::build(&v, 32).unwrap();
+        assert!(choose_size(&coarse, &[baked], 1.0).unwrap().is_none());
+    }
+}
