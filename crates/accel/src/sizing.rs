@@ -17,6 +17,10 @@
 //! collisions that the fine level or the density then reject cost the same at every
 //! size, so only the difference between sizes matters, and the model needs no
 //! transmittance: both terms stop where rays stop.
+//!
+//! The choice is made once, when a renderer prepares the volume, for the transfer
+//! functions of that moment; a later TF change recomputes the majorants on the same
+//! grid.
 
 use crate::macrocell::{GridError, MacrocellGrid};
 use crate::majorant::MajorantGrid;
