@@ -1111,6 +1111,52 @@ pub(crate) struct Segments<K: MajorantKind> {
     kind: K,
 }
 
+impl Segments<PerChannel<'_>> {
+    /// Crosses the segments in which none of the `N` clocks runs out, charging each
+    /// clock the optical depth crossed (the arithmetic of `track_segment`, which then
+    /// finds the same collisions); returns the first segment in which one would run out
+    /// (its clocks not yet charged), or `None` at the end of the walk or when the
+    /// medium does not have `N` channels.
+    ///
+    /// Out of line: the loop makes no call, so the traversal's state stays in
+    /// registers, where inside a tracker the calls of the collision path (which clobber
+    /// every vector register) kept it on the stack (brain, 3 channels: render −6 %).
+    /// For one channel the call per ray costs more than that saves, and
+    /// [`Segments::cross_free_inline`] is the same loop inlined.
+    #[inline(never)]
+    pub fn cross_free<const N: usize>(
+        &mut self,
+        tau: &mut [f32; N],
+    ) -> Option<MajorantSegment<[f32; N]>> {
+        self.cross_free_inline(tau)
+    }
+
+    /// [`Segments::cross_free`], inlined into its caller.
+    #[inline(always)]
+    pub fn cross_free_inline<const N: usize>(
+        &mut self,
+        tau: &mut [f32; N],
+    ) -> Option<MajorantSegment<[f32; N]>> {
+        for s in self.dda.by_ref() {
+            let maj = self.kind.at(s.cell).array::<N>()?;
+            let len = s.t1 - s.t0;
+            let depth = maj.map(|m| len * m);
+            if (0..N).all(|k| tau[k] >= depth[k]) {
+                for k in 0..N {
+                    tau[k] -= depth[k];
+                }
+            } else {
+                return Some(MajorantSegment {
+                    t0: s.t0,
+                    t1: s.t1,
+                    majorant: maj,
+                });
+            }
+        }
+        None
+    }
+}
+
 impl<K: MajorantKind> Iterator for Segments<K> {
     type Item = MajorantSegment<K::Majorant>;
 

@@ -192,11 +192,13 @@ fn one_dda_n<const N: usize>(
     for t in &mut tau {
         *t = rng.exponential();
     }
-    for seg in ray.segments(ray.per_channel(), ray.t1) {
-        let maj = seg.majorant.array::<N>()?;
-        if maj.iter().all(|&m| m <= 0.0) {
-            continue;
-        }
+    let mut segments = ray.segments(ray.per_channel(), ray.t1);
+    while let Some(seg) = if N == 1 {
+        segments.cross_free_inline(&mut tau)
+    } else {
+        segments.cross_free(&mut tau)
+    } {
+        let maj = seg.majorant;
         if let Some((k, t)) =
             nearest_in_segment(ray, seg.t0, seg.t1, &mut tau, |k| maj[k], rng, counters)
         {
