@@ -1,6 +1,6 @@
 //! 3D-DDA (Amanatides–Woo) through a macrocell grid.
 
-use glam::{IVec3, UVec3, Vec3, Vec3A, Vec3Swizzles};
+use glam::{IVec3, UVec3, Vec3};
 
 /// One step of a traversal: the ray is inside macrocell `cell` (linear index) for
 /// `t ∈ [t0, t1]`. Consecutive segments share endpoints, so they tile the traversed
@@ -20,36 +20,29 @@ pub struct Segment {
 /// caller's `[t_begin, t_end]`). The ray direction need not be normalised: `t` is the
 /// caller's parameter, shared with every other space the ray is traced in.
 ///
-/// A step has no data-dependent branch. Which face the ray leaves through is nearly
-/// random from one cell to the next, and as a branch it was mispredicted about once per
-/// step (cachegrind on the Mitsuba workload: three quarters of all the renderer's
-/// mispredictions). Instead, two vector comparisons find every axis whose crossing is
-/// the nearest (several at once when the ray passes through an edge or corner, which
-/// skips only cells it would cross in zero length), and masks step those axes: the
-/// crossings after the next are computed a step ahead, from the face coordinates (kept
-/// exactly, as multiples of the cell size, so long rays do not drift), which keeps the
-/// step-to-step dependency down to a comparison and a blend; the linear cell index
-/// moves by a table of the strides of each set of stepped axes; leaving the grid is
-/// crossing a boundary face.
+/// A step costs a three-way comparison, one multiply-add and a few integer
+/// additions: the linear cell index moves by a precomputed stride, the next face
+/// crossing is recomputed from the face coordinate (kept exactly, as a multiple of the
+/// cell size) so long rays do not drift, and leaving the grid on an axis is a
+/// comparison with a precomputed stop index.
 #[derive(Clone, Debug)]
 pub struct Dda {
     /// Parameter at which the ray leaves the current cell through each axis' face
-    /// (∞ on an axis the ray is parallel to, and never NaN).
-    t_next: Vec3A,
-    /// The crossing after that on each axis: `t_next` once the axis is stepped.
-    t_after: Vec3A,
+    /// (∞ on an axis the ray is parallel to).
+    t_next: Vec3,
     /// Grid coordinate of the face the ray leaves through next on each axis.
-    face: Vec3A,
+    face: Vec3,
     /// `±cell_size` (0 when parallel): the face coordinate's step.
-    face_step: Vec3A,
-    /// The face coordinate on each axis whose crossing leaves the grid.
-    boundary: Vec3A,
-    origin: Vec3A,
-    inv_dir: Vec3A,
-    /// Linear index `x + X·(y + Y·z)` of the current cell.
+    face_step: Vec3,
+    origin: Vec3,
+    inv_dir: Vec3,
+    cell: IVec3,
+    step: IVec3,
+    /// The cell index on each axis at which the ray has left the grid.
+    stop: IVec3,
+    /// Linear index of `cell`, and its change per step on each axis.
     linear: i32,
-    /// The change of `linear` for each set of stepped axes (bit `a` for axis `a`).
-    stride: [i32; 8],
+    stride: IVec3,
     t: f32,
     t_end: f32,
 }
@@ -68,36 +61,41 @@ impl Dda {
         cell_size: f32,
     ) -> Self {
         let cells = cells.as_ivec3();
-        let inv_dir = Vec3A::from(dir.recip());
-        let origin = Vec3A::from(origin);
-        let p = origin + Vec3A::from(dir) * t_begin;
+        let inv_dir = dir.recip();
+        let p = origin + dir * t_begin;
         // Truncation is floor for the non-negative values left after `max` (and maps
         // NaN to 0): no call to a library `floor` on targets without SSE4.1.
-        let cell = (p / cell_size).max(Vec3A::ZERO).as_ivec3().min(cells - 1);
+        let cell = (p / cell_size).max(Vec3::ZERO).as_ivec3().min(cells - 1);
         let step = IVec3::new(sign(dir.x), sign(dir.y), sign(dir.z));
         let up = step.cmpgt(IVec3::ZERO);
-        let face =
-            Vec3A::from((cell + IVec3::select(up, IVec3::ONE, IVec3::ZERO)).as_vec3() * cell_size);
-        let face_step = Vec3A::from(step.as_vec3() * cell_size);
-        let parallel = face_step.cmpeq(Vec3A::ZERO);
-        let t_next = Vec3A::select(parallel, Vec3A::INFINITY, crossing(face, origin, inv_dir));
-        let boundary = Vec3A::from(IVec3::select(up, cells, IVec3::ZERO).as_vec3() * cell_size);
-        let axis = IVec3::new(1, cells.x, cells.x * cells.y) * step;
-        let (x, y, z) = (axis.x, axis.y, axis.z);
-        let stride = [0, x, y, x + y, z, x + z, y + z, x + y + z];
+        let face = (cell + IVec3::select(up, IVec3::ONE, IVec3::ZERO)).as_vec3() * cell_size;
+        let face_step = step.as_vec3() * cell_size;
+        let t_next = Vec3::select(
+            step.cmpeq(IVec3::ZERO),
+            Vec3::INFINITY,
+            (face - origin) * inv_dir,
+        );
+        let stop = IVec3::select(up, cells, IVec3::splat(-1));
+        let stride = IVec3::new(1, cells.x, cells.x * cells.y) * step;
         Self {
             t_next,
-            t_after: crossing(face + face_step, origin, inv_dir),
             face,
             face_step,
-            boundary,
             origin,
             inv_dir,
             linear: cell.x + cells.x * (cell.y + cells.y * cell.z),
+            cell,
+            step,
+            stop,
             stride,
             t: t_begin,
             t_end,
         }
+    }
+
+    /// The cell the traversal is in.
+    pub fn cell(&self) -> UVec3 {
+        self.cell.as_uvec3()
     }
 }
 
@@ -106,12 +104,27 @@ fn sign(x: f32) -> i32 {
     (x > 0.0) as i32 - (x < 0.0) as i32
 }
 
-/// Where the ray crosses the planes `face` on each axis; ∞ instead of NaN (a zero
-/// distance times an infinite reciprocal), so that every comparison is defined.
-#[inline(always)]
-fn crossing(face: Vec3A, origin: Vec3A, inv_dir: Vec3A) -> Vec3A {
-    // `minps` returns its second operand when the first is NaN.
-    ((face - origin) * inv_dir).min(Vec3A::INFINITY)
+/// Steps the traversal over the face of one axis (`x`, `y` or `z`).
+macro_rules! step_axis {
+    ($s:ident, $a:ident) => {{
+        let t0 = $s.t;
+        // `min(t_end).max(t0)` by comparisons: the same values (a NaN crossing gives
+        // t_end), without the NaN-propagation sequences of f32::min/max.
+        let tn = $s.t_next.$a;
+        let t1 = if tn < $s.t_end { tn } else { $s.t_end };
+        let t1 = if t1 > t0 { t1 } else { t0 };
+        let cell = $s.linear as u32;
+        $s.t = t1;
+        $s.cell.$a += $s.step.$a;
+        $s.linear += $s.stride.$a;
+        $s.face.$a += $s.face_step.$a;
+        $s.t_next.$a = ($s.face.$a - $s.origin.$a) * $s.inv_dir.$a;
+        if $s.cell.$a == $s.stop.$a {
+            // Left the grid: this is the last segment.
+            $s.t_end = t1;
+        }
+        Some(Segment { cell, t0, t1 })
+    }};
 }
 
 impl Iterator for Dda {
@@ -122,32 +135,18 @@ impl Iterator for Dda {
         if self.t >= self.t_end {
             return None;
         }
-        let t0 = self.t;
         let tn = self.t_next;
-        // The axes whose crossing is not beaten by another: never none, as no lane is
-        // NaN.
-        let crossed = tn.cmple(tn.yzx()) & tn.cmple(tn.zxy());
-        let nearest = tn.min_element();
-        // `min(t_end).max(t0)` by comparisons: the same values, without the
-        // NaN-propagation sequences of f32::min/max.
-        let t1 = if nearest < self.t_end {
-            nearest
+        if tn.x < tn.y {
+            if tn.x < tn.z {
+                step_axis!(self, x)
+            } else {
+                step_axis!(self, z)
+            }
+        } else if tn.y < tn.z {
+            step_axis!(self, y)
         } else {
-            self.t_end
-        };
-        let t1 = if t1 > t0 { t1 } else { t0 };
-        let cell = self.linear as u32;
-        self.t = t1;
-        let bits = crossed.bitmask() as usize & 7;
-        self.linear += self.stride[bits];
-        if (crossed & self.face.cmpeq(self.boundary)).any() {
-            // Left the grid: this is the last segment.
-            self.t_end = t1;
+            step_axis!(self, z)
         }
-        self.t_next = Vec3A::select(crossed, self.t_after, tn);
-        self.face = Vec3A::select(crossed, self.face + self.face_step, self.face);
-        self.t_after = crossing(self.face + self.face_step, self.origin, self.inv_dir);
-        Some(Segment { cell, t0, t1 })
     }
 }
 

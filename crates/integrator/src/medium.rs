@@ -1120,9 +1120,9 @@ impl Segments<PerChannel<'_>> {
     ///
     /// Out of line: the loop makes no call, so the traversal's state stays in
     /// registers, where inside a tracker the calls of the collision path (which clobber
-    /// every vector register) kept it on the stack (brain, 3 channels: render −6 %).
-    /// For one channel the call per ray costs more than that saves, and
-    /// [`Segments::cross_free_inline`] is the same loop inlined.
+    /// every vector register) kept it on the stack (render time: NYX-size, 4 channels,
+    /// −14 %; brain, 3 channels, −4 %). For one channel the call per ray costs more
+    /// than that saves, and [`Segments::cross_free_inline`] is the same loop inlined.
     #[inline(never)]
     pub fn cross_free<const N: usize>(
         &mut self,
