@@ -465,6 +465,15 @@ mod tests {
     use mdwt_core::VoxelData;
     use mdwt_integrator::Renderer;
 
+    /// The scene `source` loads to under `options`, and its pixels rendered so.
+    fn rendered(source: &Source, options: &Options) -> (Scene, Vec<[f32; 4]>) {
+        let input = load(source, options).unwrap();
+        let s = settings_for(options, &input.scene);
+        let mut r = Renderer::new(&input.scene, s).unwrap();
+        r.render();
+        (input.scene, r.image().pixels)
+    }
+
     fn voxels(seed: u8) -> Vec<u8> {
         (0..6 * 5 * 4)
             .map(|i| (i as u8).wrapping_mul(seed))
@@ -492,14 +501,11 @@ mod tests {
             ..Options::default()
         };
         let render = |source: &Source, options: &Options| {
-            let input = load(source, options).unwrap();
-            let s = settings_for(options, &input.scene);
-            let inst = &input.scene.instances[0];
+            let (scene, pixels) = rendered(source, options);
+            let inst = &scene.instances[0];
             assert_eq!(inst.macrocell_size, None, "chosen by the renderer");
             assert_eq!(inst.transfer_functions.len(), 2);
-            let mut r = Renderer::new(&input.scene, s).unwrap();
-            r.render();
-            r.image().pixels
+            pixels
         };
         let from_files = render(&Source::Files(files.clone()), &options);
         let label = "arrays".to_string();
@@ -529,8 +535,8 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let raw = dir.path().join("c_6x5x4_uint8.raw");
         mdwt_io::write_raw(&raw, &VoxelData::from(voxels(5))).unwrap();
-        let manifest = |unit: &str| {
-            let path = dir.path().join(format!("v{unit}.json"));
+        let manifest = |name: &str, unit: &str| {
+            let path = dir.path().join(name);
             let text = format!(r#"{{ "channels": [ {{ "uri": "c_6x5x4_uint8.raw" }} ] {unit} }}"#);
             std::fs::write(&path, text).unwrap();
             Source::Described(path)
@@ -541,20 +547,18 @@ mod tests {
             ..Options::default()
         };
         let render = |source: &Source, options: &Options| {
-            let input = load(source, options).unwrap();
-            let s = settings_for(options, &input.scene);
-            let mut r = Renderer::new(&input.scene, s).unwrap();
-            r.render();
-            (input.scene.instances[0].unit_distance, r.image().pixels)
+            let (scene, pixels) = rendered(source, options);
+            (scene.instances[0].unit_distance, pixels)
         };
-        let (unit, own) = render(&manifest(r#", "unit_distance": 4"#), &options);
+        let (unit, own) = render(&manifest("own.json", r#", "unit_distance": 4"#), &options);
         assert_eq!(unit, Some(4.0));
         let flagged = Options {
             unit_distance: Some(4.0),
             ..options.clone()
         };
-        let (_, by_option) = render(&manifest(""), &flagged);
-        let (_, unscaled) = render(&manifest(""), &options);
+        let plain = manifest("plain.json", "");
+        let (_, by_option) = render(&plain, &flagged);
+        let (_, unscaled) = render(&plain, &options);
         assert_eq!(own, by_option);
         assert_ne!(own, unscaled, "a unit distance of 4 thins the medium");
     }
