@@ -741,10 +741,10 @@ pub(crate) fn array_layouts(
 }
 
 /// Opens any supported volume file for reading its voxels by offset: raw files,
-/// uncompressed NIfTI (`.nii`, `.hdr`/`.img`), NRRD with `encoding: raw` and `BINARY`
-/// legacy VTK are read by offset (the same header code as [`load_volume_file`]
-/// decides where and how); compressed and text encodings, VTK XML and TIFF are loaded
-/// whole, and
+/// uncompressed NIfTI (`.nii`, `.hdr`/`.img`), NRRD with `encoding: raw`, `BINARY`
+/// legacy VTK and VTK XML whose arrays are all appended raw and uncompressed are read
+/// by offset (the same header code as [`load_volume_file`] decides where and how);
+/// compressed, base64 and text encodings and TIFF are loaded whole, and
 /// [`VolumeFileLayout::loaded_whole`] says why.
 pub fn open_volume_file(path: &Path, raw: &RawOptions) -> Result<VolumeFileLayout> {
     let format = format_of(path, raw)?;
@@ -763,10 +763,7 @@ pub fn open_volume_file(path: &Path, raw: &RawOptions) -> Result<VolumeFileLayou
         VolumeFormat::Nifti1 | VolumeFormat::Nifti2 => crate::nifti::open(path),
         VolumeFormat::Nrrd => crate::nrrd::open(path),
         VolumeFormat::VtkLegacy => crate::vtk::legacy::open(path),
-        VolumeFormat::VtkXml => Ok(VolumeFileLayout::loaded(
-            load_volume_file(path, raw)?,
-            "VTK XML image data: mdwt reads by offset from raw, NIfTI, NRRD and legacy VTK files only",
-        )),
+        VolumeFormat::VtkXml => crate::vtk::xml::open(path),
         VolumeFormat::Tiff => Ok(VolumeFileLayout::loaded(
             load_volume_file(path, raw)?,
             "TIFF stack: its pages are decoded strip by strip or tile by tile",

@@ -287,7 +287,8 @@ fn format_fixtures_read_by_offset_or_say_why_not() {
             let plain = whole.encoding.starts_with("uncompressed")
                 || whole.encoding.contains(".hdr/.img")
                 || whole.encoding.starts_with("raw")
-                || whole.encoding.starts_with("binary, big-endian");
+                || whole.encoding.starts_with("binary, big-endian")
+                || whole.encoding.starts_with("appended raw, uncompressed");
             if plain {
                 same_by_offset(&p);
                 by_offset += 1;
@@ -298,7 +299,7 @@ fn format_fixtures_read_by_offset_or_say_why_not() {
             }
         }
     }
-    assert!(by_offset >= 15, "{by_offset} fixtures read by offset");
+    assert!(by_offset >= 17, "{by_offset} fixtures read by offset");
 }
 
 #[test]
@@ -394,6 +395,93 @@ fn binary_legacy_vtk_reads_by_offset_as_whole() {
     .unwrap();
     let open = open_volume_file(&p, &RawOptions::default()).unwrap();
     assert!(open.loaded_whole.unwrap().contains("ASCII"));
+}
+
+/// A `.vti` with appended raw arrays: point data of three types and component
+/// counts, cell data, either byte order, 32- or 64-bit headers.
+fn vti(big: bool, header64: bool, arrays: &[(&str, &str, Elem, usize, bool)]) -> Vec<u8> {
+    let (points, cells) = (6 * 5 * 4, 5 * 4 * 3);
+    let mut xml = format!(
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"ImageData\" version=\"1.0\" byte_order=\"{}\" header_type=\"{}\">\n\
+         <ImageData WholeExtent=\"0 5 0 4 0 3\" Origin=\"3 2 1\" Spacing=\"1 2 0.5\">\n<Piece Extent=\"0 5 0 4 0 3\">\n",
+        if big { "BigEndian" } else { "LittleEndian" },
+        if header64 { "UInt64" } else { "UInt32" }
+    );
+    let mut payload = Vec::new();
+    for section in ["PointData", "CellData"] {
+        xml += &format!("<{section}>\n");
+        for (name, ty, elem, comps, cell) in arrays {
+            if *cell != (section == "CellData") {
+                continue;
+            }
+            let n = comps * if *cell { cells } else { points };
+            xml += &format!(
+                "<DataArray type=\"{ty}\" Name=\"{name}\" NumberOfComponents=\"{comps}\" format=\"appended\" offset=\"{}\"/>\n",
+                payload.len()
+            );
+            let values = elem.values(n, big);
+            let len = values.len() as u64;
+            let mut head = if header64 {
+                len.to_le_bytes().to_vec()
+            } else {
+                (len as u32).to_le_bytes().to_vec()
+            };
+            if big {
+                head.reverse();
+            }
+            payload.extend(head);
+            payload.extend(values);
+        }
+        xml += &format!("</{section}>\n");
+    }
+    xml += "</Piece>\n</ImageData>\n<AppendedData encoding=\"raw\">\n   _";
+    let mut b = xml.into_bytes();
+    b.extend(payload);
+    b.extend(b"\n</AppendedData>\n</VTKFile>\n");
+    b
+}
+
+#[test]
+fn appended_raw_vtk_xml_reads_by_offset_as_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    let arrays = [
+        ("density", "Float32", Elem::F32, 1, false),
+        ("v", "Int32", Elem::I32, 3, false),
+        ("w", "Float64", Elem::F64, 2, false),
+        ("c", "UInt16", Elem::U16, 1, true),
+    ];
+    for (big, header64) in [(false, false), (true, true), (true, false)] {
+        let b = vti(big, header64, &arrays);
+        let p = dir.path().join(format!("a{big}{header64}.vti"));
+        std::fs::write(&p, &b).unwrap();
+        assert_eq!(same_by_offset(&p).channels.len(), 7);
+        // Cut inside the last array: an error naming the file.
+        let cut = b.len() - 40;
+        std::fs::write(&p, &b[..cut]).unwrap();
+        assert!(open_err(&p).contains("truncated"), "{}", open_err(&p));
+    }
+    // An array's header that lies about its size: an error, as for a whole load.
+    let mut b = vti(false, false, &arrays[..1]);
+    let head = b.windows(4).position(|w| w == b"   _").expect("header") + 4;
+    b[head..head + 4].copy_from_slice(&127u32.to_le_bytes());
+    let p = dir.path().join("lie.vti");
+    std::fs::write(&p, &b).unwrap();
+    assert!(open_err(&p).contains("holds 127 bytes"), "{}", open_err(&p));
+    // Inline arrays: loaded whole, saying why.
+    let p = dir.path().join("ascii.vti");
+    std::fs::write(
+        &p,
+        "<VTKFile type=\"ImageData\"><ImageData WholeExtent=\"0 1 0 0 0 0\"><Piece Extent=\"0 1 0 0 0 0\">\
+         <PointData><DataArray type=\"Float32\" Name=\"s\" format=\"ascii\">1 2</DataArray></PointData>\
+         </Piece></ImageData></VTKFile>",
+    )
+    .unwrap();
+    let open = open_volume_file(&p, &RawOptions::default()).unwrap();
+    let why = open.loaded_whole.unwrap();
+    assert!(
+        why.contains("ascii") && why.contains("appended raw"),
+        "{why}"
+    );
 }
 
 fn open_err(p: &Path) -> String {

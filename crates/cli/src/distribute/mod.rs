@@ -2,7 +2,8 @@
 //! exchanged and why it is exact is `mdwt_integrator`'s (its `render::distributed`
 //! and `brick` modules); this module gets the inputs to every rank, each rank only
 //! the voxels of its bricks where the file format lets it (raw files, uncompressed
-//! NIfTI, raw NRRD and binary legacy VTK are read by offset), and carries the messages over MPI (the `mpi` module, behind the `mpi`
+//! NIfTI, raw NRRD, binary legacy VTK and appended raw VTK XML are read by offset),
+//! and carries the messages over MPI (the `mpi` module, behind the `mpi`
 //! feature). `mdwt info --distribute bricks --ranks P` uses the same layout code
 //! without MPI.
 
@@ -170,9 +171,10 @@ pub struct BrickInput {
 
 /// Opens the input of a `bricks` render. Volume files and manifests whose channels
 /// are stored uncompressed at a known offset (raw, `.nii`, `.hdr`/`.img`, NRRD
-/// `encoding: raw`, `BINARY` legacy VTK) are opened without reading a voxel (each rank
-/// reads its slab for the layout, then its brick); compressed and text encodings, VTK
-/// XML and TIFF files are loaded whole, and so are glTF scenes, and their bricks copied out (the whole
+/// `encoding: raw`, `BINARY` legacy VTK, appended raw uncompressed VTK XML) are opened
+/// without reading a voxel (each rank reads its slab for the layout, then its brick);
+/// compressed, base64 and text encodings and TIFF files are loaded whole, and so are
+/// glTF scenes, and their bricks copied out (the whole
 /// volume is freed before the render starts). The volume and its placement are those
 /// of the single-process load: the same header code and placement rules
 /// ([`mdwt_io::volume_file::open_volume_file`]).

@@ -549,7 +549,7 @@ fn bricks(a: &RenderArgs, comm: &Comm) -> Result<ExitCode, Stop> {
         }
         if !by_offset {
             eprintln!(
-                "note: every rank loads these inputs whole before cutting its bricks: {}. Raw files, uncompressed NIfTI, NRRD with `encoding: raw`, BINARY legacy VTK and manifests of them are read by offset.",
+                "note: every rank loads these inputs whole before cutting its bricks: {}. Raw files, uncompressed NIfTI, NRRD with `encoding: raw`, BINARY legacy VTK, appended raw uncompressed VTK XML and manifests of them are read by offset.",
                 loaded_whole.join("; ")
             );
         }

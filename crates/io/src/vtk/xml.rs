@@ -8,10 +8,16 @@
 //! and not XML at all.
 
 use super::{cell_dims, placement};
-use crate::decode::{ArraySink, Base64, DecodeError, Endian, Layout, SrcType, push_text_values};
+use crate::decode::{
+    ArraySink, Base64, Conversion, DecodeError, Endian, Layout, SrcType, push_text_values,
+};
 use crate::error::{IoError, Result};
+use crate::rows::StoredVoxels;
 use crate::source::{InputFile, check_memory, decode_error, payload_bytes};
-use crate::volume_file::{FileChannel, Placement, VolumeFile, VolumeFormat};
+use crate::volume_file::{
+    ChannelLayout, FileChannel, Placement, VolumeFile, VolumeFileLayout, VolumeFormat,
+    array_layouts,
+};
 use glam::{Mat3, UVec3, Vec3};
 use mdwt_core::{Channel, ScalarType, VoxelData};
 use std::io::Read;
@@ -313,6 +319,59 @@ fn inflate_block(
     Ok(())
 }
 
+/// Where an appended array starts in the file (its header, for a raw payload), and
+/// whether the payload is base64.
+fn appended_at(ctx: &Ctx, el: &Element) -> Result<(usize, bool)> {
+    let (path, name) = (ctx.path, el.attr("Name").unwrap_or("?"));
+    let (start, base64) = ctx.appended.ok_or_else(|| {
+        bad(
+            path,
+            format!("array `{name}` is appended but the file has no AppendedData"),
+        )
+    })?;
+    let offset: usize = el
+        .attr("offset")
+        .and_then(|o| o.trim().parse().ok())
+        .ok_or_else(|| bad(path, format!("array `{name}` has no valid offset")))?;
+    let at = start
+        .checked_add(offset)
+        .filter(|&a| a <= ctx.bytes.len())
+        .ok_or_else(|| {
+            bad(
+                path,
+                format!("array `{name}`: offset {offset} lies past the end of the file"),
+            )
+        })?;
+    Ok((at, base64))
+}
+
+/// The byte offset of an uncompressed raw appended array's values, after its header
+/// has been checked against the `count` tuples of `comps` values it must hold and the
+/// file against their length.
+fn raw_payload(ctx: &Ctx, el: &Element, src: SrcType, comps: usize, count: usize) -> Result<usize> {
+    let (path, name) = (ctx.path, el.attr("Name").unwrap_or("?"));
+    let expected = payload_bytes(path, &[count as u64, comps as u64], src.size())?;
+    let (at, _) = appended_at(ctx, el)?;
+    let n = ctx.raw_header(at, 1)?[0];
+    if n != expected {
+        return Err(bad(
+            path,
+            format!(
+                "array `{name}` holds {n} bytes but {count} tuples of {comps} {} need {expected}",
+                src.name()
+            ),
+        ));
+    }
+    let data_at = at + ctx.header_size();
+    if data_at as u64 + expected > ctx.bytes.len() as u64 {
+        return Err(bad(
+            path,
+            format!("array `{name}`: the file ends inside its {expected} bytes (truncated file?)"),
+        ));
+    }
+    Ok(data_at)
+}
+
 /// One `DataArray`, decoded into `comps` channels of `count` values.
 fn read_array(
     ctx: &Ctx,
@@ -382,25 +441,7 @@ fn read_array(
             )?;
         }
         "appended" => {
-            let (start, base64) = ctx.appended.ok_or_else(|| {
-                bad(
-                    path,
-                    format!("array `{name}` is appended but the file has no AppendedData"),
-                )
-            })?;
-            let offset: usize = el
-                .attr("offset")
-                .and_then(|o| o.trim().parse().ok())
-                .ok_or_else(|| bad(path, format!("array `{name}` has no valid offset")))?;
-            let at = start
-                .checked_add(offset)
-                .filter(|&a| a <= ctx.bytes.len())
-                .ok_or_else(|| {
-                    bad(
-                        path,
-                        format!("array `{name}`: offset {offset} lies past the end of the file"),
-                    )
-                })?;
+            let (at, base64) = appended_at(ctx, el)?;
             if base64 {
                 read_base64(
                     ctx,
@@ -411,25 +452,7 @@ fn read_array(
                     name,
                 )?;
             } else if ctx.compressor == Compressor::None {
-                let n = ctx.raw_header(at, 1)?[0];
-                if n != expected {
-                    return Err(bad(
-                        path,
-                        format!(
-                            "array `{name}` holds {n} bytes but {count} tuples of {comps} {} need {expected}",
-                            src.name()
-                        ),
-                    ));
-                }
-                let data_at = at + ctx.header_size();
-                if data_at as u64 + expected > ctx.bytes.len() as u64 {
-                    return Err(bad(
-                        path,
-                        format!(
-                            "array `{name}`: the file ends inside its {expected} bytes (truncated file?)"
-                        ),
-                    ));
-                }
+                let data_at = raw_payload(ctx, el, src, comps, count)?;
                 // A scalar array in native order at an aligned offset is used in place.
                 if let (1, SrcType::Spec(ty)) = (comps, src) {
                     if !(ctx.endian.needs_swap() && ty.size() > 1) && data_at % ty.size() == 0 {
@@ -556,7 +579,47 @@ pub fn load_from_bytes(path: &Path, bytes: Vec<u8>) -> Result<VolumeFile> {
     load_input(InputFile::from_bytes(path, bytes))
 }
 
-fn load_input(mut input: InputFile) -> Result<VolumeFile> {
+fn load_input(input: InputFile) -> Result<VolumeFile> {
+    match parse(input, None)? {
+        Parsed::Loaded(file) => Ok(file),
+        Parsed::Opened { .. } => unreachable!("no layouts were asked for"),
+    }
+}
+
+/// Opens a `.vti` file for reading by offset: when every array is appended raw and
+/// uncompressed, its values are left in the file at the offsets the headers give (see
+/// [`crate::rows`]); otherwise the file is loaded whole, saying why.
+pub(crate) fn open(path: &Path) -> Result<VolumeFileLayout> {
+    let mut layouts = Vec::new();
+    match parse(InputFile::open(path)?, Some(&mut layouts))? {
+        Parsed::Loaded(file) => {
+            let why = format!(
+                "VTK XML {}: mdwt reads by offset appended raw uncompressed arrays only",
+                file.encoding
+            );
+            Ok(VolumeFileLayout::loaded(file, why))
+        }
+        Parsed::Opened { warnings } => Ok(VolumeFileLayout {
+            path: path.to_path_buf(),
+            format: VolumeFormat::VtkXml,
+            channels: layouts,
+            warnings,
+            loaded_whole: None,
+        }),
+    }
+}
+
+/// What [`parse`] gives: the file loaded, or (asked for layouts of a file whose arrays
+/// are all appended raw and uncompressed) the warnings of a file whose arrays were left
+/// in it.
+enum Parsed {
+    Loaded(VolumeFile),
+    Opened { warnings: Vec<String> },
+}
+
+/// Reads the XML and checks every array; then loads them, or, where `layouts` is
+/// given and every array can stay in the file, notes where each is.
+fn parse(mut input: InputFile, layouts: Option<&mut Vec<ChannelLayout>>) -> Result<Parsed> {
     let path = input.path.clone();
     let path = path.as_path();
     let map = input.map()?;
@@ -773,6 +836,32 @@ fn load_input(mut input: InputFile) -> Result<VolumeFile> {
             ));
         }
     }
+    let in_place = |(el, ..): &(&Element, String, SrcType, usize, usize, UVec3, Placement)| {
+        el.attr("format") == Some("appended")
+            && matches!(appended, Some((_, false)))
+            && compressor == Compressor::None
+    };
+    if let Some(out) = layouts {
+        if !planned.is_empty() && planned.iter().all(in_place) {
+            for (el, name, src, comps, count, dims, place) in &planned {
+                let voxels = Arc::new(StoredVoxels {
+                    data_path: path.to_path_buf(),
+                    offset: raw_payload(&ctx, el, *src, *comps, *count)? as u64,
+                    dims: *dims,
+                    comps: *comps,
+                    layout: Layout::Interleaved,
+                    conversion: Conversion {
+                        src: *src,
+                        endian,
+                        scale: None,
+                    },
+                });
+                let stored_type = (!src.is_native()).then(|| src.name().to_string());
+                out.extend(array_layouts(name, voxels, stored_type, place));
+            }
+            return Ok(Parsed::Opened { warnings });
+        }
+    }
     check_memory(path, total_bytes)?;
     for (el, name, src, comps, count, dims, place) in planned {
         let (data, mapped) = read_array(&ctx, el, src, comps, count, &mut input)?;
@@ -834,14 +923,14 @@ fn load_input(mut input: InputFile) -> Result<VolumeFile> {
         },
         if any_mapped { ", memory-mapped" } else { "" }
     );
-    Ok(VolumeFile {
+    Ok(Parsed::Loaded(VolumeFile {
         path: path.to_path_buf(),
         format: VolumeFormat::VtkXml,
         encoding,
         channels,
         units: None,
         warnings,
-    })
+    }))
 }
 
 #[cfg(test)]
