@@ -132,7 +132,8 @@ class Renderer:
         first voxel, comparable with ``array.ctypes.data``)."""
     @property
     def stats(self) -> Dict[str, Any]:
-        """Render statistics, as ``mdwt render --stats`` writes them."""
+        """Render statistics, as ``mdwt render --stats`` writes them, and
+        ``macrocell_sizes``: the macrocell edge of each instance, given or chosen."""
     @property
     def bounds(self) -> Tuple[Tuple[float, float, float], Tuple[float, float, float]]: ...
     @property

@@ -406,6 +406,7 @@ impl PyRenderer {
         d.set_item("density_samples", s.density_samples)?;
         d.set_item("null_collisions", s.null_collisions)?;
         d.set_item("accel_bytes", s.accel_bytes)?;
+        d.set_item("macrocell_sizes", s.macrocell_sizes)?;
         Ok(d)
     }
 

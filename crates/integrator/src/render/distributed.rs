@@ -180,6 +180,7 @@ impl BrickRenderer {
         let ids = bricks.iter().map(|b| (b.instance, b.id)).collect();
         let media: Vec<VolumeMedium> = bricks.into_iter().map(|b| b.medium).collect();
         renderer.stats.accel_bytes = media.iter().map(|m| m.accel_bytes()).sum();
+        renderer.stats.macrocell_sizes = media.iter().map(|m| m.cells().size()).collect();
         renderer.world = renderer.pool.install(|| World::new(media, meshes));
         renderer.stats.bvh_seconds = renderer.world.bvh_seconds;
         renderer.stats.build_seconds += start.elapsed().as_secs_f64();

@@ -52,7 +52,7 @@ pub struct RenderStats {
     /// Seconds spent building the instance and triangle BVHs (part of `build_seconds`).
     pub bvh_seconds: f64,
     /// The macrocell edge (voxels) of each instance: its own, the settings', or the
-    /// one chosen for its volume.
+    /// one chosen for its volume (of each brick, for a distributed brick renderer).
     pub macrocell_sizes: Vec<u32>,
 }
 
