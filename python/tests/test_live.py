@@ -26,7 +26,7 @@ def test_passes_accumulate_and_changes_restart():
     assert np.array_equal(full, mdwt.render([blob()], width=32, height=24, spp=4, seed=1))
     assert r.stats["spp"] == 4 and r.stats["density_samples"] > 0
     # One macrocell size per instance: chosen (no `macrocell=`), or as given.
-    assert r.stats["macrocell_sizes"][0] in (4, 8, 16, 32)
+    assert r.stats["macrocell_sizes"][0] in (2, 4, 8, 16, 32)
     given = mdwt.Renderer([blob()], width=8, height=8, spp=1, macrocell=6)
     assert given.stats["macrocell_sizes"] == [6]
     eye, target, up, fovy = r.camera

@@ -13,10 +13,12 @@
 //! `cost(S) = 1.5 · V_occupied(S) / S + COLLISION_COST · Σ_cells V_cell · Σ_n M_n(S) · h`
 //!
 //! with volumes in voxels (partial last cells clipped to the volume, to within a fine
-//! cell) and `h` the world length of a voxel (majorants are per world unit). Tentative
-//! collisions that the fine level or the density then reject cost the same at every
-//! size, so only the difference between sizes matters, and the model needs no
-//! transmittance: both terms stop where rays stop.
+//! cell) and `h` the world length of a voxel (majorants are per world unit). Of these
+//! collisions, the `Σ M` of the fine cells are met at every size and cost a density
+//! evaluation each (a grid of the fine size meets only those); the rest are rejected
+//! by the fine pre-test without one. Only those differ between sizes, so the density
+//! evaluations drop out of the comparison, and the model needs no transmittance: both
+//! terms stop where rays stop. Shadow rays are not modelled.
 //!
 //! The choice is made once, when a renderer prepares the volume, for the transfer
 //! functions of that moment; a later TF change recomputes the majorants on the same
@@ -27,15 +29,17 @@ use crate::majorant::MajorantGrid;
 use glam::UVec3;
 use mdwt_core::BakedTf;
 
-/// The macrocell edges (voxels) the choice is made among.
-pub const CANDIDATE_SIZES: [u32; 4] = [4, 8, 16, 32];
+/// The macrocell edges (voxels) the choice is made among. The smallest equals the
+/// fine cells: a grid of that size is its own fine level (and has no other).
+pub const CANDIDATE_SIZES: [u32; 5] = [2, 4, 8, 16, 32];
 
-/// The cost of one tentative collision in DDA steps: measured on the two workloads of
-/// BENCHMARKS.md whose best sizes differ (the Mitsuba blobs, best at 16, and the
-/// 3-channel brain, best at 4), from the change in render time, DDA segments and
-/// tentative collisions between neighbouring sizes: 4.2 ns a step, 14 ns a collision
-/// on both.
-pub const COLLISION_COST: f64 = 3.4;
+/// The cost of one tentative collision in DDA steps, fitted to the render times at
+/// every size of the two workloads of BENCHMARKS.md whose best sizes differ (the
+/// Mitsuba blobs, best at 16: 5.3; the 3-channel brain, best at 2 or 4: 5.8) against
+/// this model's own step and collision terms, one thread. Collisions that the fine
+/// level passes, or that a 2-voxel grid meets, cost a density evaluation more, the
+/// same at every size (`Σ M` of the fine cells), so they drop out of the comparison.
+pub const COLLISION_COST: f64 = 5.5;
 
 /// The modelled cost of one candidate size.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -55,9 +59,9 @@ impl SizeCost {
     }
 }
 
-/// The candidate size of least modelled cost (ties: the larger) for a volume whose value ranges on small
-/// cells are `fine` (every candidate a multiple of its cell size is considered; none:
-/// `None`), under `tfs` (one per channel) with voxels `voxel_length` world units long,
+/// The candidate size of least modelled cost (ties: the larger) for a volume whose
+/// value ranges on small cells are `fine` (every candidate that is a multiple of their
+/// size, that size included, is considered; none: `None`), under `tfs` (one per channel) with voxels `voxel_length` world units long,
 /// with the macrocell ranges of that size (pooled from `fine`, exactly what a build at
 /// that size reads) and every candidate's cost.
 pub fn choose_size(
@@ -71,7 +75,7 @@ pub fn choose_size(
     // The volume's extent to within a fine cell.
     let extent = fine.cell_dims() * fine.size();
     for size in CANDIDATE_SIZES {
-        if size <= fine.size() || size % fine.size() != 0 {
+        if size < fine.size() || size % fine.size() != 0 {
             continue;
         }
         let cells = fine.pooled(size / fine.size())?;
@@ -158,7 +162,7 @@ mod tests {
         let (thin, costs) = choose(&v, 0.001);
         assert_eq!(thin, 32, "{costs:?}");
         let (dense, costs) = choose(&v, 5.0);
-        assert_eq!(dense, 4, "{costs:?}");
+        assert_eq!(dense, 2, "{costs:?}");
         // Collisions never fall with the size: a cell's majorant bounds its parts'.
         for w in costs.windows(2) {
             assert!(w[0].size < w[1].size);
@@ -183,8 +187,9 @@ mod tests {
             .unwrap()
             .unwrap();
         let sizes: Vec<u32> = costs.iter().map(|c| c.size).collect();
-        assert_eq!(sizes, vec![16, 32]);
-        let coarse = MacrocellGrid::build(&v, 32).unwrap();
-        assert!(choose_size(&coarse, &[baked], 1.0).unwrap().is_none());
+        assert_eq!(sizes, vec![8, 16, 32]);
+        // Cells of 3 voxels divide no candidate.
+        let odd = MacrocellGrid::build(&v, 3).unwrap();
+        assert!(choose_size(&odd, &[baked], 1.0).unwrap().is_none());
     }
 }

@@ -172,7 +172,7 @@ fn instance_report(
     let grid = medium.cells();
     let macrocell = grid.size();
     // Nobody set a size, and the fine level it is chosen from fits.
-    let chosen = inst.macrocell_size.is_none() && medium.fine_cell().is_some();
+    let chosen = inst.macrocell_size.is_none() && VolumeMedium::fine_fits(v);
     let cells = grid.num_cells();
     let empty = (0..cells as u32)
         .filter(|&c| medium.majorants().sum(c) == 0.0)

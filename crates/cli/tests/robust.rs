@@ -179,12 +179,11 @@ fn info_speaks_json() {
     assert_eq!(inst["channels"].as_array().unwrap().len(), 3);
     assert_eq!(inst["channels"][0]["type"], "uint8");
     // Nobody sets a macrocell size: the renderer's choice for the brain's dense
-    // channels is the smallest candidate, over the 2-voxel fine level.
-    assert_eq!(inst["macrocell"], 4);
+    // channels is the smallest candidate, the fine cells themselves (no finer level).
+    assert_eq!(inst["macrocell"], 2);
     assert_eq!(inst["macrocell_chosen"], true);
-    assert_eq!(inst["macrocells"], 25 * 30 * 24);
-    assert_eq!(inst["fine_level"]["size"], 2);
-    assert_eq!(inst["fine_level"]["grid"], serde_json::json!([50, 59, 48]));
+    assert_eq!(inst["macrocells"], 50 * 59 * 48);
+    assert_eq!(inst["fine_level"], Value::Null);
     assert_eq!(inst["bytes"]["voxels"], 3 * 99 * 117 * 95);
     assert_eq!(doc["scene"]["instances"], 1);
     // A size given is the size used.
@@ -195,6 +194,8 @@ fn info_speaks_json() {
     assert_eq!(inst["macrocell"], 8);
     assert_eq!(inst["macrocell_chosen"], false);
     assert_eq!(inst["macrocells"], 2340);
+    assert_eq!(inst["fine_level"]["size"], 2);
+    assert_eq!(inst["fine_level"]["grid"], serde_json::json!([50, 59, 48]));
     // Macrocells of the fine cells' size have no fine level.
     let run = mdwt.run(["info", &brain(), "--json", "--macrocell", "2"]);
     let doc: Value = serde_json::from_str(&run.stdout).expect("one JSON document");

@@ -161,13 +161,19 @@ impl VolumeMedium {
             None => match Self::fine_cells(&volume)? {
                 Some(fine) => {
                     let cells = Self::chosen_cells(&volume, transform, tfs, unit_distance, &fine)?;
+                    // Cells of the fine size are the fine ranges, with no finer level.
+                    let (cells, fine) = if cells.size() > FINE_CELL {
+                        (Arc::new(cells), Some(fine))
+                    } else {
+                        (fine, None)
+                    };
                     return Self::with_shared_cells(
                         volume,
                         transform,
                         tfs,
                         unit_distance,
-                        Arc::new(cells),
-                        Some(fine),
+                        cells,
+                        fine,
                     );
                 }
                 None => FALLBACK_MACROCELL,
@@ -197,13 +203,17 @@ impl VolumeMedium {
     /// level of every macrocell size above [`FINE_CELL`], and what
     /// [`VolumeMedium::chosen_cells`] chooses a size from.
     pub fn fine_cells(volume: &Volume) -> Result<Option<Arc<MacrocellGrid>>, MediumError> {
-        let fits = FineMajorants::bytes_for(volume.dims(), volume.num_channels(), FINE_CELL)
-            <= FINE_BUDGET;
-        Ok(if fits {
+        Ok(if Self::fine_fits(volume) {
             Some(Arc::new(MacrocellGrid::build(volume, FINE_CELL)?))
         } else {
             None
         })
+    }
+
+    /// Whether the fine level of `volume` fits in [`FINE_BUDGET`] (and so whether a
+    /// size is chosen for it when nobody sets one, rather than [`FALLBACK_MACROCELL`]).
+    pub fn fine_fits(volume: &Volume) -> bool {
+        FineMajorants::bytes_for(volume.dims(), volume.num_channels(), FINE_CELL) <= FINE_BUDGET
     }
 
     /// The macrocell ranges of the size ([`mdwt_accel::sizing::CANDIDATE_SIZES`]) that

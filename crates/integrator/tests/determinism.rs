@@ -151,7 +151,7 @@ fn a_chosen_macrocell_size_renders_as_that_size_given() {
     let (sizes, auto) = chosen(&scene);
     assert_eq!(sizes.len(), 2);
     assert!(
-        sizes.iter().all(|s| [4, 8, 16, 32].contains(s)),
+        sizes.iter().all(|s| [2, 4, 8, 16, 32].contains(s)),
         "{sizes:?}"
     );
     assert_eq!(sizes[1], 32, "a nearly transparent instance: {sizes:?}");

@@ -93,9 +93,14 @@ pub(super) fn prepare(scene: &Scene, settings: &RenderSettings) -> Result<Prepar
                 (c.size(), Some(c))
             }
         };
-        let cells = match cells_of.get(&(volume, size)) {
-            Some(c) => c.clone(),
-            None => {
+        let cells = match (cells_of.get(&(volume, size)), &fine_all) {
+            (Some(c), _) => c.clone(),
+            // Cells of the fine size are the fine ranges (counted once).
+            (None, Some(f)) if f.size() == size => {
+                cells_of.insert((volume, size), f.clone());
+                f.clone()
+            }
+            (None, _) => {
                 let c = match pooled {
                     Some(c) => c,
                     None => pool
