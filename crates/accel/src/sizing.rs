@@ -61,9 +61,10 @@ impl SizeCost {
 
 /// The candidate size of least modelled cost (ties: the larger) for a volume whose
 /// value ranges on small cells are `fine` (every candidate that is a multiple of their
-/// size, that size included, is considered; none: `None`), under `tfs` (one per channel) with voxels `voxel_length` world units long,
-/// with the macrocell ranges of that size (pooled from `fine`, exactly what a build at
-/// that size reads) and every candidate's cost.
+/// size, that size included, is considered; none: `None`), under `tfs` (one per
+/// channel) with voxels `voxel_length` world units long, with the macrocell ranges of
+/// that size (pooled from `fine`, exactly what a build at that size reads) and every
+/// candidate's cost.
 pub fn choose_size(
     fine: &MacrocellGrid,
     tfs: &[BakedTf],
