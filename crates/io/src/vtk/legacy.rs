@@ -3,7 +3,7 @@
 //! `TEXTURE_COORDINATES`, `COLOR_SCALARS` and `FIELD` arrays of point and cell data.
 //! See [the module](super) for placement and channels.
 
-use super::{cell_dims, placement};
+use super::{Parsed, cell_dims, placement};
 use crate::decode::{ArraySink, Conversion, DecodeError, Endian, Layout, SrcType};
 use crate::error::{IoError, Result};
 use crate::rows::StoredVoxels;
@@ -97,26 +97,12 @@ pub fn load(path: &Path) -> Result<VolumeFile> {
 /// an `ASCII` file is loaded whole.
 pub(crate) fn open(path: &Path) -> Result<VolumeFileLayout> {
     let mut layouts = Vec::new();
-    match parse(InputFile::open(path)?, Some(&mut layouts))? {
-        Parsed::Loaded(file) => Ok(VolumeFileLayout::loaded(
-            file,
-            "ASCII VTK: its values are text",
-        )),
-        Parsed::Opened { warnings } => Ok(VolumeFileLayout {
-            path: path.to_path_buf(),
-            format: VolumeFormat::VtkLegacy,
-            channels: layouts,
-            warnings,
-            loaded_whole: None,
+    let parsed = parse(InputFile::open(path)?, Some(&mut layouts))?;
+    Ok(
+        parsed.into_layout(path, VolumeFormat::VtkLegacy, layouts, |_| {
+            "ASCII VTK: its values are text".into()
         }),
-    }
-}
-
-/// What [`parse`] gives: the file loaded, or (asked for layouts of a `BINARY` file)
-/// the warnings of a file whose arrays were left in it.
-enum Parsed {
-    Loaded(VolumeFile),
-    Opened { warnings: Vec<String> },
+    )
 }
 
 /// Loads a legacy `.vtk` file's bytes already in memory as [`load`] loads the file
@@ -126,10 +112,7 @@ pub fn load_from_bytes(path: &Path, bytes: Vec<u8>) -> Result<VolumeFile> {
 }
 
 fn load_input(input: InputFile) -> Result<VolumeFile> {
-    match parse(input, None)? {
-        Parsed::Loaded(file) => Ok(file),
-        Parsed::Opened { .. } => unreachable!("no layouts were asked for"),
-    }
+    Ok(parse(input, None)?.loaded())
 }
 
 /// Walks the file's header and arrays: loading them, or, where `layouts` is given and

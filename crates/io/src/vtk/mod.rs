@@ -26,8 +26,53 @@
 pub mod legacy;
 pub mod xml;
 
-use crate::volume_file::{Frame, Placement};
+use crate::volume_file::{
+    ChannelLayout, Frame, Placement, VolumeFile, VolumeFileLayout, VolumeFormat,
+};
 use glam::{Mat3, UVec3, Vec3};
+use std::path::Path;
+
+/// What a reader's walk over a file gives: the file loaded, or (asked for layouts, of
+/// a file whose arrays can all stay in it) the warnings of a file whose arrays were
+/// left there.
+pub(crate) enum Parsed {
+    Loaded(VolumeFile),
+    Opened { warnings: Vec<String> },
+}
+
+impl Parsed {
+    /// The file opened by offset: the `layouts` the walk noted, or, for a file it
+    /// loaded, the file loaded whole with the reason `why` gives.
+    pub(crate) fn into_layout(
+        self,
+        path: &Path,
+        format: VolumeFormat,
+        layouts: Vec<ChannelLayout>,
+        why: impl FnOnce(&VolumeFile) -> String,
+    ) -> VolumeFileLayout {
+        match self {
+            Parsed::Loaded(file) => {
+                let why = why(&file);
+                VolumeFileLayout::loaded(file, why)
+            }
+            Parsed::Opened { warnings } => VolumeFileLayout {
+                path: path.to_path_buf(),
+                format,
+                channels: layouts,
+                warnings,
+                loaded_whole: None,
+            },
+        }
+    }
+
+    /// The loaded file of a walk that was asked for no layouts.
+    pub(crate) fn loaded(self) -> VolumeFile {
+        match self {
+            Parsed::Loaded(file) => file,
+            Parsed::Opened { .. } => unreachable!("no layouts were asked for"),
+        }
+    }
+}
 
 /// Point dims and the cell grid of an image with `points` points per axis.
 pub(crate) fn cell_dims(points: UVec3) -> UVec3 {

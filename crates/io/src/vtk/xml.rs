@@ -7,7 +7,7 @@
 //! VTK writes nothing else), up to `<AppendedData>`, whose payload after `_` is binary
 //! and not XML at all.
 
-use super::{cell_dims, placement};
+use super::{Parsed, cell_dims, placement};
 use crate::decode::{
     ArraySink, Base64, Conversion, DecodeError, Endian, Layout, SrcType, push_text_values,
 };
@@ -580,10 +580,7 @@ pub fn load_from_bytes(path: &Path, bytes: Vec<u8>) -> Result<VolumeFile> {
 }
 
 fn load_input(input: InputFile) -> Result<VolumeFile> {
-    match parse(input, None)? {
-        Parsed::Loaded(file) => Ok(file),
-        Parsed::Opened { .. } => unreachable!("no layouts were asked for"),
-    }
+    Ok(parse(input, None)?.loaded())
 }
 
 /// Opens a `.vti` file for reading by offset: when every array is appended raw and
@@ -591,30 +588,15 @@ fn load_input(input: InputFile) -> Result<VolumeFile> {
 /// [`crate::rows`]); otherwise the file is loaded whole, saying why.
 pub(crate) fn open(path: &Path) -> Result<VolumeFileLayout> {
     let mut layouts = Vec::new();
-    match parse(InputFile::open(path)?, Some(&mut layouts))? {
-        Parsed::Loaded(file) => {
-            let why = format!(
+    let parsed = parse(InputFile::open(path)?, Some(&mut layouts))?;
+    Ok(
+        parsed.into_layout(path, VolumeFormat::VtkXml, layouts, |file| {
+            format!(
                 "VTK XML {}: mdwt reads by offset appended raw uncompressed arrays only",
                 file.encoding
-            );
-            Ok(VolumeFileLayout::loaded(file, why))
-        }
-        Parsed::Opened { warnings } => Ok(VolumeFileLayout {
-            path: path.to_path_buf(),
-            format: VolumeFormat::VtkXml,
-            channels: layouts,
-            warnings,
-            loaded_whole: None,
+            )
         }),
-    }
-}
-
-/// What [`parse`] gives: the file loaded, or (asked for layouts of a file whose arrays
-/// are all appended raw and uncompressed) the warnings of a file whose arrays were left
-/// in it.
-enum Parsed {
-    Loaded(VolumeFile),
-    Opened { warnings: Vec<String> },
+    )
 }
 
 /// Reads the XML and checks every array; then loads them, or, where `layouts` is
