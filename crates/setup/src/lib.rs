@@ -34,8 +34,8 @@ mod settings;
 
 pub use error::SetupError;
 pub use load::{
-    Input, Source, apply_view, check_view, finish, is_gltf, is_manifest, load, load_scene,
-    raw_options, read_files, resolve_tf, scene_from_files,
+    Input, Source, apply_view, check_raw_dims, check_view, finish, is_gltf, is_manifest, load,
+    load_scene, raw_options, read_files, resolve_tf, scene_from_files,
 };
 pub use options::{
     DEFAULT_MACROCELL, DEFAULT_SPP, Naming, Options, TfSpec, parse_aovs, parse_method,

@@ -218,15 +218,14 @@ pub fn raw_options(options: &Options) -> RawOptions {
     }
 }
 
-/// Reads the volume files `files` (raw ones with the layout the options give).
-pub fn read_files(files: &[PathBuf], options: &Options) -> Result<Vec<VolumeFile>, SetupError> {
-    let opts = raw_options(options);
-    // Raw layouts are known from names and options alone: refuse mismatched channels
-    // before gigabytes are read.
+/// Refuses raw files of different dims among `files` (their layouts are known from
+/// names and `opts` alone) before anything is read or opened: one error naming the
+/// first file and the first that differs.
+pub fn check_raw_dims(files: &[PathBuf], opts: &RawOptions) -> Result<(), IoError> {
     let raw: Vec<(&PathBuf, UVec3)> = files
         .iter()
         .filter(|p| extension(p) == "raw")
-        .map(|p| mdwt_io::raw::resolve_layout(p, &opts).map(|l| (p, l.dims)))
+        .map(|p| mdwt_io::raw::resolve_layout(p, opts).map(|l| (p, l.dims)))
         .collect::<Result<_, _>>()?;
     if let Some(&(first, d0)) = raw.first() {
         if let Some(&(p, d)) = raw.iter().find(|(_, d)| *d != d0) {
@@ -235,10 +234,16 @@ pub fn read_files(files: &[PathBuf], options: &Options) -> Result<Vec<VolumeFile
                 dims: d,
                 first: first.clone(),
                 first_dims: d0,
-            }
-            .into());
+            });
         }
     }
+    Ok(())
+}
+
+/// Reads the volume files `files` (raw ones with the layout the options give).
+pub fn read_files(files: &[PathBuf], options: &Options) -> Result<Vec<VolumeFile>, SetupError> {
+    let opts = raw_options(options);
+    check_raw_dims(files, &opts)?;
     let loaded = files
         .iter()
         .map(|p| load_volume_file(p, &opts))

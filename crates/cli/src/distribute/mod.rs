@@ -22,7 +22,7 @@ use mdwt_integrator::brick::{
     BrickLayout, ChannelRows, Occupancy, VoxelRows, WholeVolume, scan_slab, slab_cells,
 };
 use mdwt_io::volume_file::{
-    ChannelLayout, ChannelVoxels, VolumeFormat, extension, layout_from_files, open_volume_file,
+    ChannelLayout, ChannelVoxels, VolumeFormat, layout_from_files, open_volume_file,
 };
 use std::process::ExitCode;
 
@@ -234,24 +234,8 @@ fn files_input(
     let options = crate::setup::options(volume, view)?;
     let scene = empty_scene(&options)?;
     let opts = mdwt_setup::raw_options(&options);
-    // Raw layouts are known from names and options alone: refuse mismatched channels
-    // before anything is opened (as the single-process load does).
-    let raw: Vec<(&std::path::PathBuf, UVec3)> = files
-        .iter()
-        .filter(|p| extension(p) == "raw")
-        .map(|p| mdwt_io::raw::resolve_layout(p, &opts).map(|l| (p, l.dims)))
-        .collect::<Result<_, _>>()?;
-    if let Some(&(first, d0)) = raw.first() {
-        if let Some(&(p, d)) = raw.iter().find(|(_, d)| *d != d0) {
-            return Err(mdwt_io::IoError::ChannelDims {
-                path: p.clone(),
-                dims: d,
-                first: first.clone(),
-                first_dims: d0,
-            }
-            .into());
-        }
-    }
+    // Before anything is opened, as the single-process load does.
+    mdwt_setup::check_raw_dims(files, &opts)?;
     let opened = files
         .iter()
         .map(|p| open_volume_file(p, &opts))
