@@ -41,11 +41,11 @@ impl MajorantGrid {
             .par_chunks_mut(n * BLOCK)
             .enumerate()
             .for_each(|(b, block)| {
+                let mut memo = SigmaMemo::new(n);
                 for (i, out) in block.chunks_mut(n).enumerate() {
                     let cell = b * BLOCK + i;
                     for (k, tf) in tfs.iter().enumerate().take(n) {
-                        let [lo, hi] = cells.range(cell, k);
-                        out[k] = tf.max_sigma(lo, hi);
+                        out[k] = memo.max_sigma(k, tf, cells.range(cell, k));
                     }
                 }
             });
@@ -127,6 +127,38 @@ impl MajorantGrid {
     /// Bytes of all majorant storage held.
     pub fn bytes(&self) -> usize {
         (self.per_channel.len() + self.sum.len() + self.max.len()) * 4
+    }
+}
+
+/// [`BakedTf::max_sigma`] over the ranges of cells in turn, per channel, reusing the
+/// previous cell's result when its range repeats: neighbouring cells often share a
+/// range (empty space, a uint8 volume's plateaus), and the lookup is most of a
+/// majorant's cost.
+pub(crate) struct SigmaMemo {
+    last: Vec<Option<([u32; 2], f32)>>,
+}
+
+impl SigmaMemo {
+    /// A memo for `channels` channels, empty.
+    pub(crate) fn new(channels: usize) -> Self {
+        Self {
+            last: vec![None; channels],
+        }
+    }
+
+    /// `tf.max_sigma` over `range` for channel `k`.
+    #[inline]
+    pub(crate) fn max_sigma(&mut self, k: usize, tf: &BakedTf, range: [f32; 2]) -> f32 {
+        let bits = range.map(f32::to_bits);
+        match self.last.get_mut(k) {
+            Some(Some((seen, m))) if *seen == bits => *m,
+            Some(memo) => {
+                let m = tf.max_sigma(range[0], range[1]);
+                *memo = Some((bits, m));
+                m
+            }
+            None => tf.max_sigma(range[0], range[1]),
+        }
     }
 }
 

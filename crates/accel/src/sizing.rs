@@ -25,7 +25,7 @@
 //! grid.
 
 use crate::macrocell::{GridError, MacrocellGrid};
-use crate::majorant::MajorantGrid;
+use crate::majorant::SigmaMemo;
 use glam::UVec3;
 use mdwt_core::BakedTf;
 
@@ -59,64 +59,105 @@ impl SizeCost {
     }
 }
 
+/// What [`choose_size`] chose.
+#[derive(Clone, Debug)]
+pub struct Choice {
+    /// The macrocell edge in voxels.
+    pub size: u32,
+    /// The macrocell ranges of that size, pooled from the fine ones (exactly what a
+    /// build at that size reads); `None` when it is the fine size, whose ranges are
+    /// the fine ones.
+    pub pooled: Option<MacrocellGrid>,
+    /// Every candidate's modelled cost.
+    pub costs: Vec<SizeCost>,
+}
+
 /// The candidate size of least modelled cost (ties: the larger) for a volume whose
 /// value ranges on small cells are `fine` (every candidate that is a multiple of their
 /// size, that size included, is considered; none: `None`), under `tfs` (one per
-/// channel) with voxels `voxel_length` world units long, with the macrocell ranges of
-/// that size (pooled from `fine`, exactly what a build at that size reads) and every
-/// candidate's cost.
+/// channel) with voxels `voxel_length` world units long. Each candidate's majorants
+/// are summed as they are computed, and only the chosen size's pooled ranges are kept.
 pub fn choose_size(
     fine: &MacrocellGrid,
     tfs: &[BakedTf],
     voxel_length: f32,
-) -> Result<Option<(MacrocellGrid, Vec<SizeCost>)>, GridError> {
-    let mut best: Option<(MacrocellGrid, f64)> = None;
+) -> Result<Option<Choice>, GridError> {
+    let mut best: Option<(u32, f64)> = None;
     let mut costs = Vec::new();
     let h = voxel_length as f64;
     // The volume's extent to within a fine cell.
     let extent = fine.cell_dims() * fine.size();
+    let mut chosen: Option<MacrocellGrid> = None;
     for size in CANDIDATE_SIZES {
         if size < fine.size() || size % fine.size() != 0 {
             continue;
         }
-        let cells = fine.pooled(size / fine.size())?;
-        let majorants = MajorantGrid::build(&cells, tfs)?;
-        // Voxels of the box of cells [lo, hi], partial last cells clipped.
-        let voxels = |lo: UVec3, hi: UVec3| {
-            let end = ((hi + 1) * size).min(extent);
-            (end - (lo * size).min(end)).as_dvec3().element_product()
+        // The fine size is the fine ranges themselves: no copy of them.
+        let pooled = match size / fine.size() {
+            1 => None,
+            factor => Some(fine.pooled(factor)?),
         };
-        let d = cells.cell_dims();
-        let mut collisions = 0.0;
-        for z in 0..d.z {
-            for y in 0..d.y {
-                for x in 0..d.x {
-                    let c = UVec3::new(x, y, z);
-                    collisions += majorants.sum(cells.linear(c)) as f64 * voxels(c, c);
-                }
-            }
-        }
-        collisions *= h;
-        let occupied = majorants
-            .occupied_cells()
-            .map_or(0.0, |[lo, hi]| voxels(lo, hi));
-        let cost = SizeCost {
-            size,
-            steps: 1.5 * occupied / size as f64,
-            collisions,
-        };
+        let cells = pooled.as_ref().unwrap_or(fine);
+        let cost = size_cost(cells, tfs, extent, h);
         costs.push(cost);
         // A tie goes to the larger size (less memory, an empty volume's 32); a
         // non-finite total (absurd majorants) never wins over a finite one.
         let total = cost.total();
-        if best
-            .as_ref()
-            .is_none_or(|(_, b)| total <= *b || !b.is_finite())
-        {
-            best = Some((cells, total));
+        if best.is_none_or(|(_, b)| total <= b || !b.is_finite()) {
+            best = Some((size, total));
+            chosen = pooled;
         }
     }
-    Ok(best.map(|(cells, _)| (cells, costs)))
+    let Some((size, _)) = best else {
+        return Ok(None);
+    };
+    Ok(Some(Choice {
+        size,
+        pooled: chosen,
+        costs,
+    }))
+}
+
+/// The model's cost of the grid `cells` under `tfs`, in a volume `extent` voxels
+/// wide (to within a fine cell) whose voxels are `h` world units long: the
+/// majorants summed cell by cell as they are computed, without keeping them.
+fn size_cost(cells: &MacrocellGrid, tfs: &[BakedTf], extent: UVec3, h: f64) -> SizeCost {
+    let size = cells.size();
+    // Voxels of the box of cells [lo, hi], partial last cells clipped.
+    let voxels = |lo: UVec3, hi: UVec3| {
+        let end = ((hi + 1) * size).min(extent);
+        (end - (lo * size).min(end)).as_dvec3().element_product()
+    };
+    let n = cells.num_channels();
+    let d = cells.cell_dims();
+    let (mut collisions, mut lo, mut hi) = (0.0, UVec3::MAX, UVec3::ZERO);
+    let mut memo = SigmaMemo::new(n);
+    for z in 0..d.z {
+        for y in 0..d.y {
+            for x in 0..d.x {
+                let c = UVec3::new(x, y, z);
+                let cell = cells.linear(c) as usize;
+                // The summed majorant of MajorantGrid::build, to the same rounding.
+                let sum: f32 = tfs
+                    .iter()
+                    .take(n)
+                    .enumerate()
+                    .map(|(k, tf)| memo.max_sigma(k, tf, cells.range(cell, k)))
+                    .sum::<f32>()
+                    * (1.0 + n as f32 * f32::EPSILON);
+                if sum > 0.0 {
+                    (lo, hi) = (lo.min(c), hi.max(c));
+                }
+                collisions += sum as f64 * voxels(c, c);
+            }
+        }
+    }
+    let occupied = if lo.x <= hi.x { voxels(lo, hi) } else { 0.0 };
+    SizeCost {
+        size,
+        steps: 1.5 * occupied / size as f64,
+        collisions: collisions * h,
+    }
 }
 
 #[cfg(test)]
@@ -149,12 +190,34 @@ mod tests {
             .with_opacity_scale(opacity);
         let baked = BakedTf::new(&tf, volume.channels()[0].range(), 1.0);
         let fine = MacrocellGrid::build(volume, 2).unwrap();
-        let (cells, costs) = choose_size(&fine, &[baked], 1.0).unwrap().unwrap();
+        let choice = choose_size(&fine, std::slice::from_ref(&baked), 1.0)
+            .unwrap()
+            .unwrap();
+        let cells = choice.pooled.as_ref().unwrap_or(&fine);
+        assert_eq!(cells.size(), choice.size);
+        assert_eq!(choice.pooled.is_none(), choice.size == fine.size());
         let built = MacrocellGrid::build(volume, cells.size()).unwrap();
         for c in 0..built.num_cells() {
             assert_eq!(cells.range(c, 0), built.range(c, 0));
         }
-        (cells.size(), costs)
+        // Each candidate's summed majorants are those of a majorant grid at its size.
+        for cost in &choice.costs {
+            let grid = MacrocellGrid::build(volume, cost.size).unwrap();
+            let m = crate::MajorantGrid::build(&grid, std::slice::from_ref(&baked)).unwrap();
+            let extent = fine.cell_dims() * fine.size();
+            let mut collisions = 0.0;
+            for c in 0..grid.num_cells() as u32 {
+                let d = grid.cell_dims();
+                let at = UVec3::new(c % d.x, (c / d.x) % d.y, c / (d.x * d.y));
+                let end = ((at + 1) * cost.size).min(extent);
+                let voxels = (end - (at * cost.size).min(end))
+                    .as_dvec3()
+                    .element_product();
+                collisions += m.sum(c) as f64 * voxels;
+            }
+            assert_eq!(cost.collisions, collisions, "size {}", cost.size);
+        }
+        (choice.size, choice.costs)
     }
 
     #[test]
@@ -184,10 +247,10 @@ mod tests {
         let fine = MacrocellGrid::build(&v, 8).unwrap();
         let tf = TransferFunction::new(vec![[0.0, 1.0, 1.0, 1.0]], vec![[0.0, 0.0], [1.0, 1.0]]);
         let baked = BakedTf::new(&tf, v.channels()[0].range(), 1.0);
-        let (_, costs) = choose_size(&fine, std::slice::from_ref(&baked), 1.0)
+        let choice = choose_size(&fine, std::slice::from_ref(&baked), 1.0)
             .unwrap()
             .unwrap();
-        let sizes: Vec<u32> = costs.iter().map(|c| c.size).collect();
+        let sizes: Vec<u32> = choice.costs.iter().map(|c| c.size).collect();
         assert_eq!(sizes, vec![8, 16, 32]);
         // Cells of 3 voxels divide no candidate.
         let odd = MacrocellGrid::build(&v, 3).unwrap();

@@ -160,12 +160,12 @@ impl VolumeMedium {
             Some(size) => size,
             None => match Self::fine_cells(&volume)? {
                 Some(fine) => {
-                    let cells = Self::chosen_cells(&volume, transform, tfs, unit_distance, &fine)?;
+                    let (_, cells) =
+                        Self::chosen_cells(&volume, transform, tfs, unit_distance, &fine)?;
                     // Cells of the fine size are the fine ranges, with no finer level.
-                    let (cells, fine) = if cells.size() > FINE_CELL {
-                        (Arc::new(cells), Some(fine))
-                    } else {
-                        (fine, None)
+                    let (cells, fine) = match cells {
+                        Some(cells) => (Arc::new(cells), Some(fine)),
+                        None => (fine, None),
                     };
                     return Self::with_shared_cells(
                         volume,
@@ -216,18 +216,20 @@ impl VolumeMedium {
         FineMajorants::bytes_for(volume.dims(), volume.num_channels(), FINE_CELL) <= FINE_BUDGET
     }
 
-    /// The macrocell ranges of the size ([`mdwt_accel::sizing::CANDIDATE_SIZES`]) that
-    /// the traversal cost model of [`mdwt_accel::sizing`] finds cheapest for `volume`
-    /// placed by `transform` under `tfs` and `unit_distance` (as [`VolumeMedium::new`]
-    /// takes them), pooled from its fine ranges `fine` ([`VolumeMedium::fine_cells`]):
-    /// the same ranges a build at that size reads, without reading a voxel.
+    /// The size ([`mdwt_accel::sizing::CANDIDATE_SIZES`]) that the traversal cost
+    /// model of [`mdwt_accel::sizing`] finds cheapest for `volume` placed by
+    /// `transform` under `tfs` and `unit_distance` (as [`VolumeMedium::new`] takes
+    /// them), and its macrocell ranges, pooled from the fine ranges `fine`
+    /// ([`VolumeMedium::fine_cells`]): the same ranges a build at that size reads,
+    /// without reading a voxel; `None` when the size is that of `fine`, whose ranges
+    /// are then the macrocells'.
     pub fn chosen_cells(
         volume: &Volume,
         transform: Affine3A,
         tfs: &[TransferFunction],
         unit_distance: f32,
         fine: &MacrocellGrid,
-    ) -> Result<MacrocellGrid, MediumError> {
+    ) -> Result<(u32, Option<MacrocellGrid>), MediumError> {
         check_channels(volume, tfs)?;
         check_cells(volume, fine)?;
         let ranges: Vec<_> = volume.channels().iter().map(|c| c.range()).collect();
@@ -235,9 +237,12 @@ impl VolumeMedium {
         let m = (transform * Affine3A::from_scale(volume.spacing())).matrix3;
         let voxel_length = (m.x_axis.length() + m.y_axis.length() + m.z_axis.length()) / 3.0;
         match mdwt_accel::sizing::choose_size(fine, &baked, voxel_length)? {
-            Some((cells, _)) => Ok(cells),
+            Some(choice) => Ok((choice.size, choice.pooled)),
             // Fine cells that divide no candidate (not the FINE_CELL level).
-            None => Ok(MacrocellGrid::build(volume, FALLBACK_MACROCELL)?),
+            None => Ok((
+                FALLBACK_MACROCELL,
+                Some(MacrocellGrid::build(volume, FALLBACK_MACROCELL)?),
+            )),
         }
     }
 
@@ -616,7 +621,6 @@ impl VolumeMedium {
     }
 }
 
-/// Ranges built for `volume`: as many channels, and the cell count of their size.
 /// Voxel bytes above which trackers prefetch: about the last-level cache of a
 /// desktop or server CPU (32 MiB on the machine of BENCHMARKS.md).
 const PREFETCH_ABOVE: u64 = 32 << 20;
@@ -630,6 +634,8 @@ fn voxel_bytes(volume: &Volume) -> u64 {
         .sum()
 }
 
+/// Whether `cells` are ranges built for `volume`: as many channels, and the cell
+/// count of their size.
 fn check_cells(volume: &Volume, cells: &MacrocellGrid) -> Result<(), MediumError> {
     let (d, m) = (volume.dims(), cells.size());
     let expected = glam::UVec3::new(d.x.div_ceil(m), d.y.div_ceil(m), d.z.div_ceil(m));

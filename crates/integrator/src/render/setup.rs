@@ -89,8 +89,7 @@ pub(super) fn prepare(scene: &Scene, settings: &RenderSettings) -> Result<Prepar
                         fine,
                     )
                 });
-                let c = c.map_err(medium_error)?;
-                (c.size(), Some(c))
+                c.map_err(medium_error)?
             }
         };
         let cells = match (cells_of.get(&(volume, size)), &fine_all) {
