@@ -18,10 +18,17 @@ cd "$(dirname "$0")/.."
 need=()
 command -v mpirun >/dev/null 2>&1 || need+=(openmpi-bin)
 command -v mpicc >/dev/null 2>&1 || need+=(libopenmpi-dev)
-if ! ls /usr/lib/llvm-*/lib/libclang*.so* >/dev/null 2>&1 &&
-    ! ls /usr/lib/x86_64-linux-gnu/libclang*.so* >/dev/null 2>&1; then
-    need+=(libclang-dev)
-fi
+# bindgen loads libclang itself (libclang.so or libclang-N.so), not libclang-cpp, which
+# other packages bring without it.
+have_libclang() {
+    local f
+    for f in /usr/lib/llvm-*/lib/libclang.so* /usr/lib/llvm-*/lib/libclang-[0-9]*.so* \
+        /usr/lib/*-linux-gnu/libclang.so* /usr/lib/*-linux-gnu/libclang-[0-9]*.so*; do
+        [[ -e $f ]] && return 0
+    done
+    return 1
+}
+have_libclang || need+=(libclang-dev)
 if ((${#need[@]})); then
     echo "installing ${need[*]}"
     sudo=""
