@@ -43,19 +43,10 @@ impl MajorantGrid {
             .for_each(|(b, block)| {
                 let mut memo = SigmaMemo::new(n);
                 for (i, out) in block.chunks_mut(n).enumerate() {
-                    let cell = b * BLOCK + i;
-                    for (k, tf) in tfs.iter().enumerate().take(n) {
-                        out[k] = memo.max_sigma(k, tf, cells.range(cell, k));
-                    }
+                    memo.cell_majorants(cells, b * BLOCK + i, tfs, out);
                 }
             });
-        // Summing in f32 can round below the exact sum; one ulp of headroom per term
-        // keeps the sum a true bound of Σ σ_n.
-        let pad = 1.0 + n as f32 * f32::EPSILON;
-        let sum: Vec<f32> = per_channel
-            .chunks(n)
-            .map(|m| m.iter().sum::<f32>() * pad)
-            .collect();
+        let sum: Vec<f32> = per_channel.chunks(n).map(summed).collect();
         let max = per_channel
             .chunks(n)
             .map(|m| m.iter().fold(0.0f32, |a, &b| a.max(b)))
@@ -146,9 +137,25 @@ impl SigmaMemo {
         }
     }
 
+    /// The per-channel majorants of cell `cell` of `cells` under `tfs` into `out`
+    /// (one per channel; channels without a TF bound to 0).
+    #[inline]
+    pub(crate) fn cell_majorants(
+        &mut self,
+        cells: &MacrocellGrid,
+        cell: usize,
+        tfs: &[BakedTf],
+        out: &mut [f32],
+    ) {
+        out.fill(0.0);
+        for (k, (tf, o)) in tfs.iter().zip(out.iter_mut()).enumerate() {
+            *o = self.max_sigma(k, tf, cells.range(cell, k));
+        }
+    }
+
     /// `tf.max_sigma` over `range` for channel `k`.
     #[inline]
-    pub(crate) fn max_sigma(&mut self, k: usize, tf: &BakedTf, range: [f32; 2]) -> f32 {
+    fn max_sigma(&mut self, k: usize, tf: &BakedTf, range: [f32; 2]) -> f32 {
         let bits = range.map(f32::to_bits);
         match self.last.get_mut(k) {
             Some(Some((seen, m))) if *seen == bits => *m,
@@ -160,6 +167,14 @@ impl SigmaMemo {
             None => tf.max_sigma(range[0], range[1]),
         }
     }
+}
+
+/// The summed majorant of one cell's per-channel majorants `m`. Summing in f32 can
+/// round below the exact sum; one ulp of headroom per term keeps it a true bound of
+/// `Σ σ_n`.
+#[inline]
+pub(crate) fn summed(m: &[f32]) -> f32 {
+    m.iter().sum::<f32>() * (1.0 + m.len() as f32 * f32::EPSILON)
 }
 
 /// The smallest cell box holding every cell of `sum` above zero, scanned row by row.

@@ -25,7 +25,7 @@
 //! grid.
 
 use crate::macrocell::{GridError, MacrocellGrid};
-use crate::majorant::SigmaMemo;
+use crate::majorant::{SigmaMemo, summed};
 use glam::UVec3;
 use mdwt_core::BakedTf;
 
@@ -132,19 +132,15 @@ fn size_cost(cells: &MacrocellGrid, tfs: &[BakedTf], extent: UVec3, h: f64) -> S
     let d = cells.cell_dims();
     let (mut collisions, mut lo, mut hi) = (0.0, UVec3::MAX, UVec3::ZERO);
     let mut memo = SigmaMemo::new(n);
+    let mut per_channel = vec![0.0f32; n];
     for z in 0..d.z {
         for y in 0..d.y {
             for x in 0..d.x {
                 let c = UVec3::new(x, y, z);
                 let cell = cells.linear(c) as usize;
-                // The summed majorant of MajorantGrid::build, to the same rounding.
-                let sum: f32 = tfs
-                    .iter()
-                    .take(n)
-                    .enumerate()
-                    .map(|(k, tf)| memo.max_sigma(k, tf, cells.range(cell, k)))
-                    .sum::<f32>()
-                    * (1.0 + n as f32 * f32::EPSILON);
+                // The summed majorant MajorantGrid::build computes, the same way.
+                memo.cell_majorants(cells, cell, tfs, &mut per_channel);
+                let sum = summed(&per_channel);
                 if sum > 0.0 {
                     (lo, hi) = (lo.min(c), hi.max(c));
                 }
