@@ -41,22 +41,37 @@ impl Image {
     /// 8-bit samples as SPEC section 6 writes them: each value clamped to `[0, 1]`,
     /// scaled by 255 and rounded; RGBA, or RGB when `alpha` is false.
     pub fn to_8bit(&self, alpha: bool) -> Vec<u8> {
-        let n = if alpha { 4 } else { 3 };
-        let mut out = Vec::with_capacity(self.pixels.len() * n);
-        for p in &self.pixels {
-            out.extend(p[..n].iter().map(|&v| quantise(v)));
+        fn each<const N: usize>(pixels: &[[f32; 4]]) -> Vec<u8> {
+            // Filled in place, a known number of values per pixel: the loop vectorises.
+            let mut out = vec![0u8; pixels.len() * N];
+            for (o, p) in out.chunks_exact_mut(N).zip(pixels) {
+                for c in 0..N {
+                    o[c] = quantise(p[c]);
+                }
+            }
+            out
         }
-        out
+        if alpha {
+            each::<4>(&self.pixels)
+        } else {
+            each::<3>(&self.pixels)
+        }
     }
 }
 
-/// `[0, 1]` float to an 8-bit value, NaN to 0.
+/// `[0, 1]` float to an 8-bit value, NaN to 0: `clamp(v, 0, 1) · 255` rounded half
+/// away from zero.
+#[inline]
+#[allow(clippy::manual_clamp)] // `clamp` keeps NaN; max/min send it to 0.
 pub fn quantise(v: f32) -> u8 {
-    if v.is_nan() {
-        0
-    } else {
-        (v.clamp(0.0, 1.0) * 255.0).round() as u8
-    }
+    // `max` and `min` return the number when the other operand is NaN, so NaN goes
+    // to 0 with no branch.
+    let x = v.max(0.0).min(1.0) * 255.0;
+    // `f32::round` is a libm call on the baseline x86-64 (no SSE4.1), and this runs
+    // per component of every displayed pixel. For 0 ≤ x ≤ 255 the truncation is
+    // exact and so is `x − t`: the result equals `x.round()` for every input.
+    let t = x as i32;
+    (t + (x - t as f32 >= 0.5) as i32) as u8
 }
 
 /// The smallest and largest finite values (0, 0 when there is none).
@@ -123,5 +138,43 @@ mod tests {
         im.pixels[0] = [-0.5, 0.5, 2.0, f32::NAN];
         assert_eq!(im.to_8bit(true), vec![0, 128, 255, 0]);
         assert_eq!(im.to_8bit(false), vec![0, 128, 255]);
+    }
+
+    /// The libm-free rounding is `(clamp(v, 0, 1) · 255).round()` exactly: at every
+    /// half-way point and its neighbouring floats, and on a stride through every bit
+    /// pattern (negative, NaN and infinite ones included).
+    #[test]
+    fn quantise_is_clamp_scale_and_round() {
+        let reference = |v: f32| {
+            if v.is_nan() {
+                0
+            } else {
+                (v.clamp(0.0, 1.0) * 255.0).round() as u8
+            }
+        };
+        let mut values = Vec::new();
+        for k in 0..=256u32 {
+            let half = (k as f32 - 0.5) / 255.0;
+            let mut v = half;
+            for _ in 0..8 {
+                v = v.next_down();
+            }
+            for _ in 0..17 {
+                values.push(v);
+                v = v.next_up();
+            }
+        }
+        values.extend((0..u32::MAX / 4093).map(|i| f32::from_bits(i * 4093)));
+        values.extend([
+            0.0,
+            -0.0,
+            1.0,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::MIN_POSITIVE,
+        ]);
+        for v in values {
+            assert_eq!(quantise(v), reference(v), "{v:e} ({:#x})", v.to_bits());
+        }
     }
 }

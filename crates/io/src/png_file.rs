@@ -42,12 +42,14 @@ pub fn write_png(path: &Path, image: &Image, alpha: bool) -> Result<()> {
 /// 8-bit straight-alpha RGBA of a premultiplied image: `L / a` (0 where `a` is 0 or
 /// not a number) and `a`, each clamped and rounded.
 pub fn straight_alpha_8bit(image: &Image) -> Vec<u8> {
-    let mut out = Vec::with_capacity(image.pixels.len() * 4);
-    for p in &image.pixels {
+    let mut out = vec![0u8; image.pixels.len() * 4];
+    for (o, p) in out.chunks_exact_mut(4).zip(&image.pixels) {
         let a = p[3];
         let inv = if a > 0.0 { 1.0 / a } else { 0.0 };
-        out.extend(p[..3].iter().map(|&v| quantise(v * inv)));
-        out.push(quantise(a));
+        for c in 0..3 {
+            o[c] = quantise(p[c] * inv);
+        }
+        o[3] = quantise(a);
     }
     out
 }

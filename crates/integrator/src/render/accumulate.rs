@@ -256,18 +256,26 @@ impl Accum {
 
     /// Writes each pixel's mean RGBA into `out` (`4 × pixels` floats, row 0 first);
     /// pixels without a sample are transparent black.
+    ///
+    /// In parallel over the bands (a host that shows every pass calls this per pass,
+    /// and a large image's sums are tens of megabytes), on the calling thread's pool.
     pub(crate) fn means_into(&self, out: &mut [f32]) {
-        for (pixel, (o, a)) in out.chunks_exact_mut(4).zip(&self.rgba).enumerate() {
-            match self.count(pixel) {
-                0 => o.fill(0.0),
-                n => {
-                    let n = n as f64;
+        let band = (self.width * BAND_ROWS).max(1);
+        out.par_chunks_mut(4 * band)
+            .zip(self.rgba.par_chunks(band))
+            .zip(self.done.par_iter())
+            .for_each(|((out, sums), &n)| {
+                if n == 0 {
+                    out.fill(0.0);
+                    return;
+                }
+                let n = n as f64;
+                for (o, a) in out.chunks_exact_mut(4).zip(sums) {
                     for c in 0..4 {
                         o[c] = (a[c] / n) as f32;
                     }
                 }
-            }
-        }
+            });
     }
 
     /// The `width × height` image of the per-pixel means, with the layers accumulated

@@ -28,6 +28,7 @@ use accumulate::Accum;
 use glam::Vec3;
 use mdwt_core::camera::CameraRays;
 use mdwt_core::{Aabb, Camera, Exposure, Image, Light, Scene, TransferFunction};
+use rayon::prelude::*;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -444,7 +445,8 @@ impl Renderer {
     /// samples that had one, ∞ where none did; `channel`: the channel most samples
     /// collided with, −1 where none did; `samples`: density evaluations per sample).
     pub fn image(&self) -> Image {
-        self.accum.image(self.settings.width, self.settings.height)
+        self.pool
+            .install(|| self.accum.image(self.settings.width, self.settings.height))
     }
 
     /// Writes the image's RGBA means into `out`, `4 × width × height` floats, row 0 at
@@ -458,7 +460,7 @@ impl Renderer {
                 got: out.len(),
             });
         }
-        self.accum.means_into(out);
+        self.pool.install(|| self.accum.means_into(out));
         Ok(())
     }
 
@@ -476,10 +478,18 @@ impl Renderer {
             });
         }
         self.image_into(scratch)?;
-        for (o, p) in out.iter_mut().zip(scratch.chunks_exact(4)) {
-            let q = |v: f32| mdwt_core::image::quantise(v) as u32;
-            *o = (q(p[0]) << 16) | (q(p[1]) << 8) | q(p[2]);
-        }
+        let q = |v: f32| mdwt_core::image::quantise(v) as u32;
+        // Pixels per task: enough that a task costs more than its scheduling.
+        const CHUNK: usize = 1 << 14;
+        self.pool.install(|| {
+            out.par_chunks_mut(CHUNK)
+                .zip(scratch.par_chunks(4 * CHUNK))
+                .for_each(|(out, rgba)| {
+                    for (o, p) in out.iter_mut().zip(rgba.chunks_exact(4)) {
+                        *o = (q(p[0]) << 16) | (q(p[1]) << 8) | q(p[2]);
+                    }
+                });
+        });
         Ok(())
     }
 
