@@ -41,12 +41,20 @@ impl FineMajorants {
     /// share the ranges and read no voxel.
     pub fn from_cells(cells: Arc<MacrocellGrid>, tfs: &[BakedTf]) -> Result<Self, OutOfMemory> {
         let majorants = MajorantGrid::build(&cells, tfs)?;
-        Ok(Self {
+        Ok(Self::with_majorants(cells, majorants))
+    }
+
+    /// The fine level of value ranges `cells` and their majorants computed beforehand
+    /// ([`MajorantGrid::build`] of `cells`, as the size model computes them), so that
+    /// nothing is computed twice. The caller vouches that `majorants` belong to
+    /// `cells`.
+    pub fn with_majorants(cells: Arc<MacrocellGrid>, majorants: MajorantGrid) -> Self {
+        Self {
             inv_size: 1.0 / cells.size() as f32,
             max_cell: cells.cell_dims() - 1,
             cells,
             majorants,
-        })
+        }
     }
 
     /// The fine value ranges (shareable between instances of the volume).

@@ -85,6 +85,16 @@ impl MajorantGrid {
         &self.per_channel[i..i + self.channels]
     }
 
+    /// Every cell's `N` per-channel majorants, cell by cell.
+    pub(crate) fn per_channel(&self) -> &[f32] {
+        &self.per_channel
+    }
+
+    /// Every cell's summed majorant, cell by cell.
+    pub(crate) fn sums(&self) -> &[f32] {
+        &self.sum
+    }
+
     /// Majorant of channel `n` in `cell`.
     #[inline(always)]
     pub fn channel(&self, cell: u32, n: usize) -> f32 {

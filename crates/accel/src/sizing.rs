@@ -18,14 +18,17 @@
 //! evaluation each (a grid of the fine size meets only those); the rest are rejected
 //! by the fine pre-test without one. Only those differ between sizes, so the density
 //! evaluations drop out of the comparison, and the model needs no transmittance: both
-//! terms stop where rays stop. Shadow rays are not modelled.
+//! terms stop where rays stop. Shadow rays are not modelled. Only the fine cells'
+//! majorants are computed; a coarser size's `M_n(S)` is the max of its fine cells'
+//! (see [`choose_size`]), so the model costs one majorant pass, whose result the
+//! medium keeps.
 //!
 //! The choice is made once, when a renderer prepares the volume, for the transfer
 //! functions of that moment; a later TF change recomputes the majorants on the same
 //! grid.
 
 use crate::macrocell::{GridError, MacrocellGrid};
-use crate::majorant::{SigmaMemo, summed};
+use crate::majorant::{MajorantGrid, summed};
 use glam::UVec3;
 use mdwt_core::BakedTf;
 
@@ -68,6 +71,10 @@ pub struct Choice {
     /// build at that size reads); `None` when it is the fine size, whose ranges are
     /// the fine ones.
     pub pooled: Option<MacrocellGrid>,
+    /// The fine cells' majorants under the TFs of the choice (exactly
+    /// [`MajorantGrid::build`] of the fine ranges): the model needs them, and so does
+    /// the medium (as its fine level, or as its grid at the fine size).
+    pub fine_majorants: MajorantGrid,
     /// Every candidate's modelled cost.
     pub costs: Vec<SizeCost>,
 }
@@ -75,80 +82,132 @@ pub struct Choice {
 /// The candidate size of least modelled cost (ties: the larger) for a volume whose
 /// value ranges on small cells are `fine` (every candidate that is a multiple of their
 /// size, that size included, is considered; none: `None`), under `tfs` (one per
-/// channel) with voxels `voxel_length` world units long. Each candidate's majorants
-/// are summed as they are computed, and only the chosen size's pooled ranges are kept.
+/// channel) with voxels `voxel_length` world units long.
+///
+/// The fine cells' majorants are computed once; a coarser candidate's per-channel
+/// majorants are modelled as the max of its fine cells' (pooled level by level).
+/// That bounds the density as well, and is at most the majorant a grid of that size
+/// computes from its pooled range (by one table bin at its ends: a wider range gets a
+/// wider rounding pad), which is close enough to rank the sizes.
 pub fn choose_size(
     fine: &MacrocellGrid,
     tfs: &[BakedTf],
     voxel_length: f32,
 ) -> Result<Option<Choice>, GridError> {
-    let mut best: Option<(u32, f64)> = None;
-    let mut costs = Vec::new();
+    let sizes: Vec<u32> = CANDIDATE_SIZES
+        .into_iter()
+        .filter(|&s| s >= fine.size() && s % fine.size() == 0)
+        .collect();
+    if sizes.is_empty() {
+        return Ok(None);
+    }
+    let fine_majorants = MajorantGrid::build(fine, tfs)?;
     let h = voxel_length as f64;
     // The volume's extent to within a fine cell.
     let extent = fine.cell_dims() * fine.size();
-    let mut chosen: Option<MacrocellGrid> = None;
-    for size in CANDIDATE_SIZES {
-        if size < fine.size() || size % fine.size() != 0 {
-            continue;
+    let n = fine.num_channels();
+    let mut best: Option<(u32, f64)> = None;
+    let mut costs = Vec::with_capacity(sizes.len());
+    // The previous candidate's per-channel majorants: size, cells, values (`None`:
+    // the fine majorants themselves).
+    let mut level: (u32, UVec3, Option<Vec<f32>>) = (fine.size(), fine.cell_dims(), None);
+    for size in sizes {
+        if size != level.0 {
+            // Pooled from the previous candidate where it divides this one (the
+            // candidates are powers of two), else from the fine cells.
+            if size % level.0 != 0 {
+                level = (fine.size(), fine.cell_dims(), None);
+            }
+            let from = level.2.as_deref().unwrap_or(fine_majorants.per_channel());
+            let (dims, pooled) = pool_max(from, level.1, n, size / level.0);
+            level = (size, dims, Some(pooled));
         }
-        // The fine size is the fine ranges themselves: no copy of them.
-        let pooled = match size / fine.size() {
-            1 => None,
-            factor => Some(fine.pooled(factor)?),
+        let cost = match &level.2 {
+            None => size_cost(fine_majorants.sums(), level.1, size, extent, h),
+            Some(m) => {
+                // Each cell's sum as `MajorantGrid::build` sums its cells'.
+                let sums: Vec<f32> = m.chunks_exact(n.max(1)).map(summed).collect();
+                size_cost(&sums, level.1, size, extent, h)
+            }
         };
-        let cells = pooled.as_ref().unwrap_or(fine);
-        let cost = size_cost(cells, tfs, extent, h);
         costs.push(cost);
         // A tie goes to the larger size (less memory, an empty volume's 32); a
         // non-finite total (absurd majorants) never wins over a finite one.
         let total = cost.total();
         if best.is_none_or(|(_, b)| total <= b || !b.is_finite()) {
             best = Some((size, total));
-            chosen = pooled;
         }
     }
     let Some((size, _)) = best else {
         return Ok(None);
     };
+    let pooled = match size / fine.size() {
+        1 => None,
+        factor => Some(fine.pooled(factor)?),
+    };
     Ok(Some(Choice {
         size,
-        pooled: chosen,
+        pooled,
+        fine_majorants,
         costs,
     }))
 }
 
-/// The model's cost of the grid `cells` under `tfs`, in a volume `extent` voxels
-/// wide (to within a fine cell) whose voxels are `h` world units long: the
-/// majorants summed cell by cell as they are computed, without keeping them.
-fn size_cost(cells: &MacrocellGrid, tfs: &[BakedTf], extent: UVec3, h: f64) -> SizeCost {
-    let size = cells.size();
-    // Voxels of the box of cells [lo, hi], partial last cells clipped.
-    let voxels = |lo: UVec3, hi: UVec3| {
-        let end = ((hi + 1) * size).min(extent);
-        (end - (lo * size).min(end)).as_dvec3().element_product()
-    };
-    let n = cells.num_channels();
-    let d = cells.cell_dims();
-    let (mut collisions, mut lo, mut hi) = (0.0, UVec3::MAX, UVec3::ZERO);
-    let mut memo = SigmaMemo::new(n);
-    let mut per_channel = vec![0.0f32; n];
+/// Per-channel majorants `m` of `dims` cells (`n` per cell, cell by cell) pooled by
+/// `factor` per axis, each coarse value the max of its cells' (partial last cells
+/// clipped): the coarse cells' dimensions and majorants.
+fn pool_max(m: &[f32], dims: UVec3, n: usize, factor: u32) -> (UVec3, Vec<f32>) {
+    let f = factor.max(1);
+    let d = dims;
+    let coarse = UVec3::new(d.x.div_ceil(f), d.y.div_ceil(f), d.z.div_ceil(f));
+    let mut out = vec![0.0f32; coarse.as_u64vec3().element_product() as usize * n];
+    // Each source cell, in order, maxed into the coarse cell holding it.
+    let mut i = 0;
     for z in 0..d.z {
         for y in 0..d.y {
+            let row = ((z / f * coarse.y + y / f) * coarse.x) as usize;
             for x in 0..d.x {
-                let c = UVec3::new(x, y, z);
-                let cell = cells.linear(c) as usize;
-                // The summed majorant MajorantGrid::build computes, the same way.
-                memo.cell_majorants(cells, cell, tfs, &mut per_channel);
-                let sum = summed(&per_channel);
-                if sum > 0.0 {
-                    (lo, hi) = (lo.min(c), hi.max(c));
+                let cell = row + (x / f) as usize;
+                let src = &m[i * n..(i + 1) * n];
+                for (o, &v) in out[cell * n..(cell + 1) * n].iter_mut().zip(src) {
+                    *o = o.max(v);
                 }
-                collisions += sum as f64 * voxels(c, c);
+                i += 1;
             }
         }
     }
-    let occupied = if lo.x <= hi.x { voxels(lo, hi) } else { 0.0 };
+    (coarse, out)
+}
+
+/// The model's cost of a grid of `dims` cells of `size` voxels whose summed
+/// majorants are `sums` (row by row), in a volume `extent` voxels wide (to within a
+/// fine cell) whose voxels are `h` world units long.
+fn size_cost(sums: &[f32], dims: UVec3, size: u32, extent: UVec3, h: f64) -> SizeCost {
+    // Voxels of cells `lo..=hi` along one axis, the partial last cell clipped.
+    let span = |lo: u32, hi: u32, e: u32| ((hi + 1) * size).min(e) - (lo * size).min(e);
+    let xs: Vec<f64> = (0..dims.x).map(|x| span(x, x, extent.x) as f64).collect();
+    let (mut collisions, mut lo, mut hi) = (0.0, UVec3::MAX, UVec3::ZERO);
+    for (r, row) in sums.chunks(dims.x.max(1) as usize).enumerate() {
+        let (y, z) = (r as u32 % dims.y.max(1), r as u32 / dims.y.max(1));
+        let yz = span(y, y, extent.y) as f64 * span(z, z, extent.z) as f64;
+        let mut along = 0.0;
+        for (&m, &vx) in row.iter().zip(&xs) {
+            along += m as f64 * vx;
+        }
+        collisions += along * yz;
+        if let Some(first) = row.iter().position(|&m| m > 0.0) {
+            let last = row.iter().rposition(|&m| m > 0.0).unwrap_or(first);
+            lo = lo.min(UVec3::new(first as u32, y, z));
+            hi = hi.max(UVec3::new(last as u32, y, z));
+        }
+    }
+    let occupied = if lo.x <= hi.x {
+        span(lo.x, hi.x, extent.x) as f64
+            * span(lo.y, hi.y, extent.y) as f64
+            * span(lo.z, hi.z, extent.z) as f64
+    } else {
+        0.0
+    };
     SizeCost {
         size,
         steps: 1.5 * occupied / size as f64,
@@ -196,7 +255,12 @@ mod tests {
         for c in 0..built.num_cells() {
             assert_eq!(cells.range(c, 0), built.range(c, 0));
         }
-        // Each candidate's summed majorants are those of a majorant grid at its size.
+        // The fine size's modelled majorants are a majorant grid's at that size, and
+        // are the ones handed on; a coarser size's lie between the fine cells' and
+        // the grid's at its size.
+        let at_fine = crate::MajorantGrid::build(&fine, std::slice::from_ref(&baked)).unwrap();
+        assert_eq!(choice.fine_majorants.per_channel(), at_fine.per_channel());
+        let fine_collisions = choice.costs[0].collisions;
         for cost in &choice.costs {
             let grid = MacrocellGrid::build(volume, cost.size).unwrap();
             let m = crate::MajorantGrid::build(&grid, std::slice::from_ref(&baked)).unwrap();
@@ -211,7 +275,13 @@ mod tests {
                     .element_product();
                 collisions += m.sum(c) as f64 * voxels;
             }
-            assert_eq!(cost.collisions, collisions, "size {}", cost.size);
+            if cost.size == fine.size() {
+                // The same terms, summed in another order.
+                assert!((cost.collisions - collisions).abs() <= 1e-12 * collisions);
+            } else {
+                assert!(cost.collisions <= collisions, "size {}", cost.size);
+                assert!(cost.collisions >= fine_collisions, "size {}", cost.size);
+            }
         }
         (choice.size, choice.costs)
     }

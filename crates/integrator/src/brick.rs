@@ -778,9 +778,9 @@ pub fn brick_medium(
         transform,
         tfs,
         unit_distance,
-        Arc::new(cells),
-        fine,
+        (Arc::new(cells), fine),
         Some(region),
+        None,
     )?)
 }
 

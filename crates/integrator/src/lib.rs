@@ -44,7 +44,8 @@ mod world;
 
 pub use error::{MediumError, RenderError};
 pub use medium::{
-    FALLBACK_MACROCELL, FINE_BUDGET, FINE_CELL, MAX_CHANNELS, MAX_DEPTH_PER_VOXEL, VolumeMedium,
+    ChosenCells, FALLBACK_MACROCELL, FINE_BUDGET, FINE_CELL, MAX_CHANNELS, MAX_DEPTH_PER_VOXEL,
+    VolumeMedium,
 };
 pub use render::{
     AbortHandle, BrickMedium, BrickRenderer, Collectives, DistributedError, PassOutcome, PixelSums,

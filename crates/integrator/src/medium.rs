@@ -124,6 +124,20 @@ pub(crate) struct GridRegion {
     pub value_ranges: Vec<Option<ValueRange>>,
 }
 
+/// What [`VolumeMedium::chosen_cells`] chose for a volume under its TFs.
+#[derive(Clone, Debug)]
+pub struct ChosenCells {
+    /// The macrocell edge in voxels.
+    pub size: u32,
+    /// The macrocell ranges of that size, pooled from the fine ranges; `None` when the
+    /// size is the fine ranges' own.
+    pub cells: Option<MacrocellGrid>,
+    /// The fine ranges' majorants under the TFs and unit distance of the choice
+    /// (`None` when no size could be chosen from them): the medium's fine level, or
+    /// its majorants at the fine size, computed once.
+    pub fine_majorants: Option<MajorantGrid>,
+}
+
 impl VolumeMedium {
     /// Prepares `volume` placed by `transform` (local → world) with one TF per channel,
     /// TF opacity being the extinction per `unit_distance` of the volume's own units
@@ -160,20 +174,20 @@ impl VolumeMedium {
             Some(size) => size,
             None => match Self::fine_cells(&volume)? {
                 Some(fine) => {
-                    let (_, cells) =
-                        Self::chosen_cells(&volume, transform, tfs, unit_distance, &fine)?;
+                    let chosen = Self::chosen_cells(&volume, transform, tfs, unit_distance, &fine)?;
                     // Cells of the fine size are the fine ranges, with no finer level.
-                    let (cells, fine) = match cells {
+                    let (cells, fine) = match chosen.cells {
                         Some(cells) => (Arc::new(cells), Some(fine)),
                         None => (fine, None),
                     };
-                    return Self::with_shared_cells(
+                    return Self::in_region(
                         volume,
                         transform,
                         tfs,
                         unit_distance,
-                        cells,
-                        fine,
+                        (cells, fine),
+                        None,
+                        chosen.fine_majorants,
                     );
                 }
                 None => FALLBACK_MACROCELL,
@@ -221,29 +235,36 @@ impl VolumeMedium {
     /// `transform` under `tfs` and `unit_distance` (as [`VolumeMedium::new`] takes
     /// them), and its macrocell ranges, pooled from the fine ranges `fine`
     /// ([`VolumeMedium::fine_cells`]): the same ranges a build at that size reads,
-    /// without reading a voxel; `None` when the size is that of `fine`, whose ranges
-    /// are then the macrocells'.
+    /// without reading a voxel (`None` when the size is that of `fine`, whose ranges
+    /// are then the macrocells'), with the fine cells' majorants the model computed.
     pub fn chosen_cells(
         volume: &Volume,
         transform: Affine3A,
         tfs: &[TransferFunction],
         unit_distance: f32,
         fine: &MacrocellGrid,
-    ) -> Result<(u32, Option<MacrocellGrid>), MediumError> {
+    ) -> Result<ChosenCells, MediumError> {
         check_channels(volume, tfs)?;
         check_cells(volume, fine)?;
         let ranges: Vec<_> = volume.channels().iter().map(|c| c.range()).collect();
         let baked = bake(&ranges, tfs, unit_distance);
         let m = (transform * Affine3A::from_scale(volume.spacing())).matrix3;
         let voxel_length = (m.x_axis.length() + m.y_axis.length() + m.z_axis.length()) / 3.0;
-        match mdwt_accel::sizing::choose_size(fine, &baked, voxel_length)? {
-            Some(choice) => Ok((choice.size, choice.pooled)),
-            // Fine cells that divide no candidate (not the FINE_CELL level).
-            None => Ok((
-                FALLBACK_MACROCELL,
-                Some(MacrocellGrid::build(volume, FALLBACK_MACROCELL)?),
-            )),
-        }
+        Ok(
+            match mdwt_accel::sizing::choose_size(fine, &baked, voxel_length)? {
+                Some(choice) => ChosenCells {
+                    size: choice.size,
+                    cells: choice.pooled,
+                    fine_majorants: Some(choice.fine_majorants),
+                },
+                // Fine cells that divide no candidate (not the FINE_CELL level).
+                None => ChosenCells {
+                    size: FALLBACK_MACROCELL,
+                    cells: Some(MacrocellGrid::build(volume, FALLBACK_MACROCELL)?),
+                    fine_majorants: None,
+                },
+            },
+        )
     }
 
     /// As [`VolumeMedium::new`] with macrocell ranges built beforehand (for `volume`,
@@ -277,24 +298,30 @@ impl VolumeMedium {
             transform,
             tfs,
             unit_distance,
-            cells,
-            fine_cells,
+            (cells, fine_cells),
+            None,
             None,
         )
     }
 
-    /// As [`VolumeMedium::with_shared_cells`], the medium restricted to `region` of
-    /// the volume's grid when given (a brick: `cells` then covers the region's core,
-    /// `fine_cells` the whole of `volume`, as for any volume).
+    /// As [`VolumeMedium::with_shared_cells`] (`grids`: the macrocell and the fine
+    /// ranges), the medium restricted to `region` of the volume's grid when given (a
+    /// brick: the macrocells then cover the region's core, the fine ranges the whole
+    /// of `volume`, as for any volume). `fine_majorants`, when given, are the fine
+    /// ranges' majorants under these TFs and unit distance
+    /// ([`ChosenCells::fine_majorants`]), used instead of computing them again: for
+    /// the fine level, or for the macrocells when there is no fine level (the
+    /// macrocells are then the fine ranges).
     pub(crate) fn in_region(
         volume: Arc<Volume>,
         transform: Affine3A,
         tfs: &[TransferFunction],
         unit_distance: f32,
-        cells: Arc<MacrocellGrid>,
-        fine_cells: Option<Arc<MacrocellGrid>>,
+        grids: (Arc<MacrocellGrid>, Option<Arc<MacrocellGrid>>),
         region: Option<GridRegion>,
+        fine_majorants: Option<MajorantGrid>,
     ) -> Result<Self, MediumError> {
+        let (cells, fine_cells) = grids;
         check_channels(&volume, tfs)?;
         let full = Aabb::new(Vec3::ZERO, volume.dims().as_vec3());
         let (lo, hi, fine_cells) = match &region {
@@ -335,11 +362,24 @@ impl VolumeMedium {
         let world_bounds = grid_box.transformed(&grid_to_world);
         check_placement(&transform, &grid_to_world, &world_to_grid, &world_bounds)?;
         let baked = bake(&value_ranges, tfs, unit_distance);
-        let majorants = MajorantGrid::build(&cells, &baked)?;
+        // The majorants already computed serve where they are those of the grid.
+        let fits = |m: &MajorantGrid, g: &MacrocellGrid| {
+            m.num_cells() == g.num_cells() && m.num_channels() == g.num_channels()
+        };
+        let (known_cells, known_fine) = match (fine_majorants, &fine_cells) {
+            (Some(m), Some(f)) if fits(&m, f) => (None, Some(m)),
+            (Some(m), None) if cells.size() == FINE_CELL && fits(&m, &cells) => (Some(m), None),
+            _ => (None, None),
+        };
+        let majorants = match known_cells {
+            Some(m) => m,
+            None => MajorantGrid::build(&cells, &baked)?,
+        };
         check_density(&majorants, &volume)?;
-        let fine = match fine_cells {
-            Some(f) => Some(FineMajorants::from_cells(f, &baked)?),
-            None => None,
+        let fine = match (fine_cells, known_fine) {
+            (Some(f), Some(m)) => Some(FineMajorants::with_majorants(f, m)),
+            (Some(f), None) => Some(FineMajorants::from_cells(f, &baked)?),
+            (None, _) => None,
         };
         let prefetch = voxel_bytes(&volume) > PREFETCH_ABOVE;
         let m = grid_to_world.matrix3;

@@ -76,9 +76,9 @@ pub(super) fn prepare(scene: &Scene, settings: &RenderSettings) -> Result<Prepar
                 f
             }
         };
-        let (size, pooled) = match (chosen, &fine_all) {
-            (Some(size), _) => (size.max(1), None),
-            (None, None) => (crate::medium::FALLBACK_MACROCELL, None),
+        let (size, pooled, fine_majorants) = match (chosen, &fine_all) {
+            (Some(size), _) => (size.max(1), None, None),
+            (None, None) => (crate::medium::FALLBACK_MACROCELL, None, None),
             (None, Some(fine)) => {
                 let c = pool.install(|| {
                     VolumeMedium::chosen_cells(
@@ -89,7 +89,8 @@ pub(super) fn prepare(scene: &Scene, settings: &RenderSettings) -> Result<Prepar
                         fine,
                     )
                 });
-                c.map_err(medium_error)?
+                let c = c.map_err(medium_error)?;
+                (c.size, c.cells, c.fine_majorants)
             }
         };
         let cells = match (cells_of.get(&(volume, size)), &fine_all) {
@@ -114,14 +115,17 @@ pub(super) fn prepare(scene: &Scene, settings: &RenderSettings) -> Result<Prepar
         };
         // The fine level serves macrocells coarser than its cells.
         let fine = fine_all.filter(|_| size > crate::medium::FINE_CELL);
+        // The size model's fine majorants are this medium's (same TFs and unit
+        // distance): not computed twice.
         let medium = pool.install(|| {
-            VolumeMedium::with_shared_cells(
+            VolumeMedium::in_region(
                 inst.volume.clone(),
                 inst.transform,
                 &tfs,
                 unit_distance,
-                cells,
-                fine,
+                (cells, fine),
+                None,
+                fine_majorants,
             )
         });
         let medium = medium.map_err(medium_error)?;
