@@ -504,6 +504,12 @@ impl VolumeMedium {
         self.cells.bytes() + self.majorants.bytes() + self.fine_bytes()
     }
 
+    /// The fine level of ranges and majorants, if the medium has one.
+    #[cfg(test)]
+    pub(crate) fn fine_level(&self) -> Option<&FineMajorants> {
+        self.fine.as_ref()
+    }
+
     /// Bytes of the fine ranges and majorants (0 when there are none).
     pub fn fine_bytes(&self) -> usize {
         self.fine.as_ref().map_or(0, FineMajorants::bytes)

@@ -266,3 +266,76 @@ pub(super) fn complete_tfs(
         })
         .collect())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::medium::FINE_CELL;
+    use glam::{Affine3A, UVec3};
+    use mdwt_accel::MajorantGrid;
+    use mdwt_core::{Channel, Volume, VoxelData};
+
+    /// Two channels on a 40³ grid: a ball and a slab, smooth, 0 around them.
+    fn volume() -> Arc<Volume> {
+        let d = UVec3::splat(40);
+        let field = |f: &dyn Fn(Vec3) -> f32| {
+            let v: Vec<u8> = (0..d.x * d.y * d.z)
+                .map(|i| {
+                    let p = Vec3::new((i % 40) as f32, (i / 40 % 40) as f32, (i / 1600) as f32);
+                    (255.0 * f(p / 40.0 - 0.5).clamp(0.0, 1.0)) as u8
+                })
+                .collect();
+            Arc::new(Channel::new("c", d, VoxelData::U8(v.into())).unwrap())
+        };
+        let ball = field(&|p| 1.0 - p.length() / 0.4);
+        let slab = field(&|p| 1.0 - (p.x + 0.3 * p.y).abs() / 0.1);
+        Arc::new(Volume::new(d, Vec3::ONE, vec![ball, slab]).unwrap())
+    }
+
+    fn same_majorants(a: &MajorantGrid, b: &MajorantGrid) {
+        assert_eq!(a.num_cells(), b.num_cells());
+        for c in 0..a.num_cells() as u32 {
+            assert_eq!(a.channels(c), b.channels(c), "cell {c}");
+            assert_eq!((a.sum(c), a.max(c)), (b.sum(c), b.max(c)), "cell {c}");
+        }
+    }
+
+    /// A medium whose size is chosen (by `with_size` or by a render's preparation,
+    /// which both keep the size model's fine majorants) holds exactly the majorants,
+    /// fine level included, of a medium built from nothing at that size.
+    #[test]
+    fn chosen_media_keep_the_majorants_a_fresh_build_computes() {
+        let vol = volume();
+        // Thin media choose large cells (with a fine level), dense ones 2-voxel cells.
+        let mut sizes = Vec::new();
+        for opacity in [0.002, 0.05, 5.0] {
+            let tfs = vec![
+                TransferFunction::new(vec![[0.0, 1.0, 0.2, 0.1]], vec![[0.0, 0.0], [1.0, 1.0]])
+                    .with_opacity_scale(opacity),
+                TransferFunction::new(vec![[0.0, 0.1, 0.3, 1.0]], vec![[0.0, 0.0], [1.0, 0.5]])
+                    .with_opacity_scale(opacity),
+            ];
+            let chosen =
+                VolumeMedium::with_size(vol.clone(), Affine3A::IDENTITY, &tfs, 1.0, None).unwrap();
+            let size = chosen.cells().size();
+            let fresh =
+                VolumeMedium::new(vol.clone(), Affine3A::IDENTITY, &tfs, 1.0, size).unwrap();
+            let scene = Scene::from_volume(vol.clone(), tfs.clone());
+            let prepared = prepare(&scene, &RenderSettings::default()).unwrap();
+            let rendered = &prepared.world.media[0];
+            assert_eq!(rendered.cells().size(), size);
+            for m in [&chosen, rendered] {
+                same_majorants(m.majorants(), fresh.majorants());
+                match (m.fine_level(), fresh.fine_level()) {
+                    (Some(a), Some(b)) => same_majorants(a.majorants(), b.majorants()),
+                    (None, None) => {}
+                    _ => panic!("size {size}: one medium has a fine level, the other not"),
+                }
+            }
+            sizes.push(size);
+        }
+        // Both paths were taken: a grid at the fine size and one above it.
+        assert!(sizes.contains(&FINE_CELL), "{sizes:?}");
+        assert!(sizes.iter().any(|&s| s > FINE_CELL), "{sizes:?}");
+    }
+}
