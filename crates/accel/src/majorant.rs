@@ -135,13 +135,13 @@ impl MajorantGrid {
 /// previous cell's result when its range repeats: neighbouring cells often share a
 /// range (empty space, a uint8 volume's plateaus), and the lookup is most of a
 /// majorant's cost.
-pub(crate) struct SigmaMemo {
+struct SigmaMemo {
     last: Vec<Option<([u32; 2], f32)>>,
 }
 
 impl SigmaMemo {
     /// A memo for `channels` channels, empty.
-    pub(crate) fn new(channels: usize) -> Self {
+    fn new(channels: usize) -> Self {
         Self {
             last: vec![None; channels],
         }
@@ -150,7 +150,7 @@ impl SigmaMemo {
     /// The per-channel majorants of cell `cell` of `cells` under `tfs` into `out`
     /// (one per channel; channels without a TF bound to 0).
     #[inline]
-    pub(crate) fn cell_majorants(
+    fn cell_majorants(
         &mut self,
         cells: &MacrocellGrid,
         cell: usize,

@@ -36,6 +36,16 @@ use mdwt_core::BakedTf;
 /// fine cells: a grid of that size is its own fine level (and has no other).
 pub const CANDIDATE_SIZES: [u32; 5] = [2, 4, 8, 16, 32];
 
+// Each candidate doubles the one before, so the candidates a fine size divides each
+// divide the next, and the size model pools each from the one before.
+const _: () = {
+    let mut i = 1;
+    while i < CANDIDATE_SIZES.len() {
+        assert!(CANDIDATE_SIZES[i] == 2 * CANDIDATE_SIZES[i - 1]);
+        i += 1;
+    }
+};
+
 /// The cost of one tentative collision in DDA steps, fitted to the render times at
 /// every size of the two workloads of BENCHMARKS.md whose best sizes differ (the
 /// Mitsuba blobs, best at 16: 5.3; the 3-channel brain, best at 2 or 4: 5.8) against
@@ -113,11 +123,8 @@ pub fn choose_size(
     let mut level: (u32, UVec3, Option<Vec<f32>>) = (fine.size(), fine.cell_dims(), None);
     for size in sizes {
         if size != level.0 {
-            // Pooled from the previous candidate where it divides this one (the
-            // candidates are powers of two), else from the fine cells.
-            if size % level.0 != 0 {
-                level = (fine.size(), fine.cell_dims(), None);
-            }
+            // Pooled from the previous candidate (or the fine cells), whose size
+            // divides this one: see CANDIDATE_SIZES.
             let from = level.2.as_deref().unwrap_or(fine_majorants.per_channel());
             let (dims, pooled) = pool_max(from, level.1, n, size / level.0);
             level = (size, dims, Some(pooled));
