@@ -57,7 +57,9 @@ impl Interrupts {
                     abort.abort();
                     return;
                 }
-                std::thread::sleep(POLL);
+                // Parked rather than asleep: dropping the watcher unparks it, so the
+                // join does not wait out the poll (up to 20 ms after every render).
+                std::thread::park_timeout(POLL);
             }
         });
         Watcher {
@@ -77,6 +79,7 @@ impl Drop for Watcher {
     fn drop(&mut self) {
         self.stop.store(true, Ordering::Relaxed);
         if let Some(t) = self.thread.take() {
+            t.thread().unpark();
             let _ = t.join();
         }
     }
