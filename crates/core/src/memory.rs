@@ -9,7 +9,10 @@
 //! [`check`] compares a request with the memory the system says is available (through
 //! the `sysinfo` crate, so it works on Linux, macOS and Windows, and within a Linux
 //! cgroup's limit); [`vec()`] checks and then reserves with `try_reserve_exact`, so a
-//! guess that was wrong still fails as an error.
+//! guess that was wrong still fails as an error. [`zeroed`] does the same for buffers
+//! of zeros, which it takes from the allocator already zero: a large one is fresh pages
+//! that the kernel zeroes when each is first touched, so the cost of touching them
+//! falls on the threads that fill the buffer instead of on the one that allocates it.
 
 use std::fmt;
 
@@ -111,9 +114,55 @@ pub fn vec<T: Clone>(
     Ok(v)
 }
 
+/// A vector of `len` zeros, checked with [`check`] and allocated fallibly with
+/// `alloc_zeroed` (calloc): nothing is written to it here (see the module
+/// documentation).
+pub fn zeroed<T: bytemuck::Zeroable>(
+    what: impl FnOnce() -> String,
+    len: u64,
+) -> Result<Vec<T>, OutOfMemory> {
+    let bytes = bytes_of(len, std::mem::size_of::<T>() as u64);
+    let mut what = Some(what);
+    let mut name = || what.take().map_or_else(String::new, |f| f());
+    check(&mut name, bytes)?;
+    let refuse = |what: String| OutOfMemory {
+        what,
+        needed: bytes,
+        available: None,
+    };
+    let len = usize::try_from(len).map_err(|_| refuse(name()))?;
+    let layout = std::alloc::Layout::array::<T>(len).map_err(|_| refuse(name()))?;
+    if layout.size() == 0 {
+        return Ok(std::iter::repeat_with(T::zeroed).take(len).collect());
+    }
+    // SAFETY: the layout has a non-zero size (checked above).
+    let ptr = unsafe { std::alloc::alloc_zeroed(layout) }.cast::<T>();
+    if ptr.is_null() {
+        return Err(refuse(name()));
+    }
+    // SAFETY: `ptr` was allocated by the global allocator with the layout of `len`
+    // values of `T` (what a `Vec<T>` of capacity `len` holds), and all of its `len`
+    // values are initialised: all-zero bytes are a valid `T` (`Zeroable`).
+    Ok(unsafe { Vec::from_raw_parts(ptr, len, len) })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn zeroed_buffers_are_zeros_of_the_length_asked() {
+        let v: Vec<[f64; 8]> = zeroed(|| "a test buffer".into(), 100_000).unwrap();
+        assert_eq!(v.len(), 100_000);
+        assert!(v.iter().all(|p| p.iter().all(|&x| x.to_bits() == 0)));
+        let mut v = v;
+        v.push([1.0; 8]);
+        assert_eq!(v[100_000], [1.0; 8]);
+        assert!(zeroed::<u32>(String::new, 0).unwrap().is_empty());
+        assert!(zeroed::<()>(String::new, 3).unwrap().len() == 3);
+        let e = zeroed::<u64>(|| "a test buffer".into(), u64::MAX / 2).unwrap_err();
+        assert_eq!(e.what, "a test buffer");
+    }
 
     #[test]
     fn absurd_requests_are_errors_not_aborts() {

@@ -159,11 +159,14 @@ impl Accum {
         Ok(Self {
             width,
             done: memory::vec(what, height.div_ceil(BAND_ROWS) as u64, 0)?,
-            rgba: memory::vec(what, pixels, [0.0; 8])?,
-            depth: memory::vec(what, depth, [0.0; 2])?,
-            channel: memory::vec(what, channel, 0)?,
+            // Zeroed pages from the allocator: their first touch, by the bands of the
+            // first pass, is spread over the render threads (a 512² image's sums are
+            // 16 MiB, 4096 page faults: 9 ms when written here on one thread).
+            rgba: memory::zeroed(what, pixels)?,
+            depth: memory::zeroed(what, depth)?,
+            channel: memory::zeroed(what, channel)?,
             slots,
-            samples: memory::vec(what, samples, 0)?,
+            samples: memory::zeroed(what, samples)?,
             aovs,
         })
     }
