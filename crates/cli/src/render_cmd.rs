@@ -37,8 +37,23 @@ pub fn run(a: RenderArgs) -> Result<ExitCode, CliError> {
     let mut progress = Progress::new(spp, checked.progress);
     {
         let _watcher = interrupts.watch(renderer.abort_handle());
+        let mut per_sample = None;
         while renderer.samples_done() < spp && interrupts.received().is_none() {
-            renderer.render_pass(1);
+            let done = renderer.samples_done();
+            let n = pass_size(
+                spp - done,
+                per_sample,
+                checked.watched(),
+                start.elapsed(),
+                checked.limit,
+            );
+            let before = renderer.stats().render_seconds;
+            renderer.render_pass(n);
+            let took = renderer.stats().render_seconds - before;
+            let added = renderer.samples_done() - done;
+            if added > 0 {
+                per_sample = Some(took / added as f64);
+            }
             progress.update(renderer.samples_done(), start.elapsed());
             if checked.limit.is_some_and(|l| start.elapsed() >= l) {
                 break;
@@ -54,6 +69,38 @@ pub fn run(a: RenderArgs) -> Result<ExitCode, CliError> {
     };
     write_outputs(&a, &renderer, &outputs)?;
     Ok(finish(&a, &renderer, interrupts.received()))
+}
+
+/// How long a pass may take when the progress display or the time limit looks in
+/// between passes: the display's refresh, and the time limit's overshoot.
+const WATCHED_PASS: f64 = 0.25;
+
+/// Samples per pixel of the next pass, `left` still to do, a sample per pixel having
+/// taken `per_sample` seconds so far. A pass costs the threads its tail (one waits
+/// for the other's last band) and a sleep and wake-up between passes (the Mitsuba
+/// workload, 16 passes of 1 spp against one of 16: 0.232 → 0.212 s whole process); the
+/// image is the same however the samples are split, and an interrupt stops a pass
+/// within one round of samples whatever its size. So unwatched, one pass does all;
+/// watched, passes grow to about [`WATCHED_PASS`], and never run far past the limit.
+fn pass_size(
+    left: u32,
+    per_sample: Option<f64>,
+    watched: bool,
+    elapsed: Duration,
+    limit: Option<Duration>,
+) -> u32 {
+    if !watched {
+        return left.max(1);
+    }
+    let Some(per_sample) = per_sample.filter(|&t| t > 0.0 && t.is_finite()) else {
+        return 1;
+    };
+    let mut budget = WATCHED_PASS;
+    if let Some(limit) = limit {
+        budget = budget.min(limit.saturating_sub(elapsed).as_secs_f64());
+    }
+    // `as` saturates: a huge or NaN quotient is u32::MAX or 0, then clamped.
+    ((budget / per_sample) as u32).clamp(1, left.max(1))
 }
 
 /// The flags of `render` checked before anything is loaded.
@@ -90,6 +137,14 @@ pub(crate) fn check(a: &RenderArgs) -> Result<Checked, CliError> {
             .time_limit
             .and_then(|t| Duration::try_from_secs_f64(t).ok()),
     })
+}
+
+impl Checked {
+    /// Whether something looks in between passes: the progress display or the time
+    /// limit.
+    fn watched(&self) -> bool {
+        self.progress != progress::Mode::None || self.limit.is_some()
+    }
 }
 
 /// What the outputs need beyond the renderer.
@@ -246,5 +301,40 @@ pub(crate) fn macrocell_sizes(sizes: &[u32]) -> serde_json::Value {
         [first, rest @ ..] if rest.iter().all(|s| s == first) => (*first).into(),
         [] => serde_json::Value::Null,
         _ => sizes.into(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unwatched_renders_take_one_pass() {
+        assert_eq!(pass_size(16, None, false, Duration::ZERO, None), 16);
+        assert_eq!(pass_size(16, Some(0.01), false, Duration::ZERO, None), 16);
+    }
+
+    #[test]
+    fn watched_passes_grow_to_the_refresh_and_stop_at_the_limit() {
+        let zero = Duration::ZERO;
+        // The first pass is one sample per pixel: nothing is known of its cost.
+        assert_eq!(pass_size(100, None, true, zero, None), 1);
+        assert_eq!(pass_size(100, Some(0.01), true, zero, None), 25);
+        assert_eq!(pass_size(10, Some(0.01), true, zero, None), 10);
+        // Slow samples, and absurd timings, still make progress.
+        for t in [1.0, f64::NAN, f64::INFINITY, 0.0, -1.0, 1e-30] {
+            let n = pass_size(100, Some(t), true, zero, None);
+            assert!((1..=100).contains(&n), "{t}: {n}");
+        }
+        // Near the limit the pass shrinks to what fits, at least one.
+        let limit = Some(Duration::from_secs(1));
+        assert_eq!(
+            pass_size(100, Some(0.01), true, Duration::from_millis(950), limit),
+            5
+        );
+        assert_eq!(
+            pass_size(100, Some(0.01), true, Duration::from_secs(2), limit),
+            1
+        );
     }
 }
