@@ -108,8 +108,9 @@ impl PyRenderer {
 
     /// Runs passes until `target` samples per pixel (or `deadline`), on a worker thread,
     /// while this thread waits without the GIL and checks for signals: Ctrl-C aborts the
-    /// pass in flight and raises `KeyboardInterrupt` here. `single` runs the samples
-    /// as one pass (`render_pass`) instead of one sample at a time.
+    /// pass in flight and raises `KeyboardInterrupt` here. `Samples::Pass` runs the
+    /// samples as one pass (`render_pass`), `Samples::UpTo` as passes of about
+    /// [`PASS_SECONDS`].
     fn run(
         &self,
         py: Python<'_>,
@@ -204,11 +205,16 @@ const POISONED: &str =
 /// How many samples a run adds.
 #[derive(Clone, Copy)]
 enum Samples {
-    /// Up to this many per pixel in all, one pass of one sample at a time.
+    /// Up to this many per pixel in all, in passes of about [`PASS_SECONDS`].
     UpTo(u32),
     /// This many more, as one pass.
     Pass(u32),
 }
+
+/// About how long each pass of `render()` lasts (the first takes one sample per pixel):
+/// other threads reading the picture or changing the view between passes wait at most
+/// this; longer passes spend less on the pool's sleep and wake-up between them.
+const PASS_SECONDS: f64 = 0.1;
 
 /// Sends on drop, so the waiting thread wakes however the worker ends.
 struct DoneOnDrop(mpsc::Sender<()>);
@@ -229,23 +235,36 @@ fn work(
 ) -> Result<PassOutcome, ()> {
     match samples {
         Samples::Pass(n) => Ok(inner.lock().map_err(|_| ())?.render_pass(n)),
-        Samples::UpTo(target) => loop {
-            let mut r = inner.lock().map_err(|_| ())?;
-            if r.samples_done() >= target {
-                return Ok(PassOutcome::Complete);
+        Samples::UpTo(target) => {
+            let mut per_sample = None;
+            loop {
+                let mut r = inner.lock().map_err(|_| ())?;
+                let done = r.samples_done();
+                if done >= target {
+                    return Ok(PassOutcome::Complete);
+                }
+                if stop.load(Ordering::Relaxed) {
+                    return Ok(PassOutcome::Aborted);
+                }
+                let budget = deadline.map_or(PASS_SECONDS, |d| {
+                    PASS_SECONDS.min(d.saturating_duration_since(Instant::now()).as_secs_f64())
+                });
+                let n = mdwt_integrator::pass_samples(target - done, per_sample, budget);
+                let start = Instant::now();
+                if r.render_pass(n) == PassOutcome::Aborted {
+                    return Ok(PassOutcome::Aborted);
+                }
+                let added = r.samples_done().saturating_sub(done);
+                if added > 0 {
+                    per_sample = Some(start.elapsed().as_secs_f64() / added as f64);
+                }
+                drop(r);
+                // As `--time-limit`: at least one sample per pixel is taken.
+                if deadline.is_some_and(|d| Instant::now() >= d) {
+                    return Ok(PassOutcome::Aborted);
+                }
             }
-            if stop.load(Ordering::Relaxed) {
-                return Ok(PassOutcome::Aborted);
-            }
-            if r.render_pass(1) == PassOutcome::Aborted {
-                return Ok(PassOutcome::Aborted);
-            }
-            drop(r);
-            // As `--time-limit`: at least one sample per pixel is taken.
-            if deadline.is_some_and(|d| Instant::now() >= d) {
-                return Ok(PassOutcome::Aborted);
-            }
-        },
+        }
     }
 }
 

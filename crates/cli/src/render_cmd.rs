@@ -76,12 +76,9 @@ pub fn run(a: RenderArgs) -> Result<ExitCode, CliError> {
 const WATCHED_PASS: f64 = 0.25;
 
 /// Samples per pixel of the next pass, `left` still to do, a sample per pixel having
-/// taken `per_sample` seconds so far. A pass costs the threads its tail (one waits
-/// for the other's last band) and a sleep and wake-up between passes (the Mitsuba
-/// workload, 16 passes of 1 spp against one of 16: 0.232 → 0.212 s whole process); the
-/// image is the same however the samples are split, and an interrupt stops a pass
-/// within one round of samples whatever its size. So unwatched, one pass does all;
-/// watched, passes grow to about [`WATCHED_PASS`], and never run far past the limit.
+/// taken `per_sample` seconds so far: unwatched, one pass does all (see
+/// [`mdwt_integrator::pass_samples`]); watched, passes grow to about [`WATCHED_PASS`]
+/// and are cut to what fits before the limit.
 fn pass_size(
     left: u32,
     per_sample: Option<f64>,
@@ -92,15 +89,10 @@ fn pass_size(
     if !watched {
         return left.max(1);
     }
-    let Some(per_sample) = per_sample.filter(|&t| t > 0.0 && t.is_finite()) else {
-        return 1;
-    };
-    let mut budget = WATCHED_PASS;
-    if let Some(limit) = limit {
-        budget = budget.min(limit.saturating_sub(elapsed).as_secs_f64());
-    }
-    // `as` saturates: a huge or NaN quotient is u32::MAX or 0, then clamped.
-    ((budget / per_sample) as u32).clamp(1, left.max(1))
+    let budget = limit.map_or(WATCHED_PASS, |l| {
+        WATCHED_PASS.min(l.saturating_sub(elapsed).as_secs_f64())
+    });
+    mdwt_integrator::pass_samples(left, per_sample, budget)
 }
 
 /// The flags of `render` checked before anything is loaded.
@@ -320,21 +312,12 @@ mod tests {
         // The first pass is one sample per pixel: nothing is known of its cost.
         assert_eq!(pass_size(100, None, true, zero, None), 1);
         assert_eq!(pass_size(100, Some(0.01), true, zero, None), 25);
-        assert_eq!(pass_size(10, Some(0.01), true, zero, None), 10);
-        // Slow samples, and absurd timings, still make progress.
-        for t in [1.0, f64::NAN, f64::INFINITY, 0.0, -1.0, 1e-30] {
-            let n = pass_size(100, Some(t), true, zero, None);
-            assert!((1..=100).contains(&n), "{t}: {n}");
-        }
         // Near the limit the pass shrinks to what fits, at least one.
         let limit = Some(Duration::from_secs(1));
-        assert_eq!(
-            pass_size(100, Some(0.01), true, Duration::from_millis(950), limit),
-            5
-        );
-        assert_eq!(
-            pass_size(100, Some(0.01), true, Duration::from_secs(2), limit),
-            1
-        );
+        assert_eq!(pass_size(100, Some(0.01), true, zero, limit), 25);
+        let late = Duration::from_millis(950);
+        assert_eq!(pass_size(100, Some(0.01), true, late, limit), 5);
+        let past = Duration::from_secs(2);
+        assert_eq!(pass_size(100, Some(0.01), true, past, limit), 1);
     }
 }

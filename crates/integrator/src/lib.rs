@@ -50,6 +50,7 @@ pub use medium::{
 pub use render::{
     AbortHandle, BrickMedium, BrickRenderer, Collectives, DistributedError, PassOutcome, PixelSums,
     RenderStats, Renderer, SampleResult, SampleSet, SumsError, SumsMerge, SumsPart, SumsPartMut,
+    pass_samples,
 };
 pub use settings::{Aovs, Blend, Method, RenderSettings, SettingsError, ShadowEstimator};
 pub use trackers::Hit;

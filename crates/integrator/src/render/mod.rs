@@ -9,12 +9,14 @@
 mod accumulate;
 mod distributed;
 mod footprint;
+mod passes;
 mod preview;
 mod sample;
 mod setup;
 
 pub use accumulate::{PixelSums, SampleSet, SumsError, SumsMerge, SumsPart, SumsPartMut};
 pub use distributed::{BrickMedium, BrickRenderer, Collectives, DistributedError};
+pub use passes::pass_samples;
 
 use crate::error::RenderError;
 use crate::march::MarchParams;
