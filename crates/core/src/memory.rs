@@ -133,7 +133,12 @@ pub fn zeroed<T: bytemuck::Zeroable>(
     let len = usize::try_from(len).map_err(|_| refuse(name()))?;
     let layout = std::alloc::Layout::array::<T>(len).map_err(|_| refuse(name()))?;
     if layout.size() == 0 {
-        return Ok(std::iter::repeat_with(T::zeroed).take(len).collect());
+        // SAFETY: nothing is allocated for no bytes (an empty vector, or values of a
+        // zero-sized type, which a dangling pointer holds any number of); a zero-sized
+        // `Zeroable` value needs no initialisation.
+        return Ok(unsafe {
+            Vec::from_raw_parts(std::ptr::NonNull::<T>::dangling().as_ptr(), len, len)
+        });
     }
     // SAFETY: the layout has a non-zero size (checked above).
     let ptr = unsafe { std::alloc::alloc_zeroed(layout) }.cast::<T>();
@@ -160,6 +165,9 @@ mod tests {
         assert_eq!(v[100_000], [1.0; 8]);
         assert!(zeroed::<u32>(String::new, 0).unwrap().is_empty());
         assert!(zeroed::<()>(String::new, 3).unwrap().len() == 3);
+        // Zero-sized values take no time however many.
+        let many = zeroed::<()>(String::new, usize::MAX as u64).unwrap();
+        assert_eq!(many.len(), usize::MAX);
         let e = zeroed::<u64>(|| "a test buffer".into(), u64::MAX / 2).unwrap_err();
         assert_eq!(e.what, "a test buffer");
     }
