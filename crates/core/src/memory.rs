@@ -94,16 +94,27 @@ pub fn check(what: impl FnOnce() -> String, bytes: u64) -> Result<(), OutOfMemor
     }
 }
 
+/// [`check`] of `len` values of `size` bytes for `what`: the bytes, and `what`'s name
+/// for an error after the check (computed at most once, on the first call).
+fn checked(
+    what: impl FnOnce() -> String,
+    len: u64,
+    size: u64,
+) -> Result<(u64, impl FnMut() -> String), OutOfMemory> {
+    let bytes = bytes_of(len, size);
+    let mut what = Some(what);
+    let mut name = move || what.take().map_or_else(String::new, |f| f());
+    check(&mut name, bytes)?;
+    Ok((bytes, name))
+}
+
 /// A vector of `len` copies of `value`, checked with [`check`] and reserved fallibly.
 pub fn vec<T: Clone>(
     what: impl FnOnce() -> String,
     len: u64,
     value: T,
 ) -> Result<Vec<T>, OutOfMemory> {
-    let bytes = bytes_of(len, std::mem::size_of::<T>() as u64);
-    let mut what = Some(what);
-    let mut name = || what.take().map_or_else(String::new, |f| f());
-    check(&mut name, bytes)?;
+    let (bytes, mut name) = checked(what, len, std::mem::size_of::<T>() as u64)?;
     let mut v = Vec::new();
     v.try_reserve_exact(len as usize).map_err(|_| OutOfMemory {
         what: name(),
@@ -121,10 +132,7 @@ pub fn zeroed<T: bytemuck::Zeroable>(
     what: impl FnOnce() -> String,
     len: u64,
 ) -> Result<Vec<T>, OutOfMemory> {
-    let bytes = bytes_of(len, std::mem::size_of::<T>() as u64);
-    let mut what = Some(what);
-    let mut name = || what.take().map_or_else(String::new, |f| f());
-    check(&mut name, bytes)?;
+    let (bytes, mut name) = checked(what, len, std::mem::size_of::<T>() as u64)?;
     let refuse = |what: String| OutOfMemory {
         what,
         needed: bytes,
