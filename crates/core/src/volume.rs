@@ -497,20 +497,28 @@ fn scan_lanes<T: Voxel + PartialOrd>(v: &[T]) -> (Option<ValueRange>, u64) {
     // Lane-wise accumulators in the stored type, started at a finite value: each
     // lane's min/max is a plain select the compiler vectorises (a single NaN-aware
     // f64 accumulator is a serial chain of conversions and compares).
+    // The selects take `ok & …`, not `ok && …`: the short circuit became a branch
+    // that the vectoriser turned into masked stores to the stack, each reloaded at
+    // once (a store-forwarding stall per lane group). Counts per lane are `u32`,
+    // summed per block of `BLOCK` values so that they cannot overflow.
     const L: usize = 16;
-    let (mut lo, mut hi, mut bad) = ([v[first]; L], [v[first]; L], [0u64; L]);
+    const BLOCK: usize = L << 24;
+    let (mut lo, mut hi) = ([v[first]; L], [v[first]; L]);
     let rest = &v[first..];
-    let chunks = rest.chunks_exact(L);
-    let tail = chunks.remainder();
+    let tail = &rest[rest.len() / L * L..];
     let mut total_bad = first as u64;
-    for c in chunks {
-        for i in 0..L {
-            let x = c[i];
-            let ok = finite(x);
-            lo[i] = if ok && x < lo[i] { x } else { lo[i] };
-            hi[i] = if ok && x > hi[i] { x } else { hi[i] };
-            bad[i] += (!ok) as u64;
+    for block in rest[..rest.len() - tail.len()].chunks(BLOCK) {
+        let mut bad = [0u32; L];
+        for c in block.chunks_exact(L) {
+            for i in 0..L {
+                let x = c[i];
+                let ok = finite(x);
+                lo[i] = if ok & (x < lo[i]) { x } else { lo[i] };
+                hi[i] = if ok & (x > hi[i]) { x } else { hi[i] };
+                bad[i] += (!ok) as u32;
+            }
         }
+        total_bad += bad.iter().map(|&b| b as u64).sum::<u64>();
     }
     for &x in tail {
         if finite(x) {
@@ -520,7 +528,6 @@ fn scan_lanes<T: Voxel + PartialOrd>(v: &[T]) -> (Option<ValueRange>, u64) {
             total_bad += 1;
         }
     }
-    total_bad += bad.iter().sum::<u64>();
     let lo = lo.iter().fold(f64::INFINITY, |a, &b| a.min(b.to_f64()));
     let hi = hi.iter().fold(f64::NEG_INFINITY, |a, &b| a.max(b.to_f64()));
     (Some(ValueRange { min: lo, max: hi }), total_bad)
