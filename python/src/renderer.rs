@@ -11,7 +11,7 @@ use numpy::{IntoPyArray, PyArray2, PyArray3};
 use pyo3::prelude::*;
 use pyo3::sync::MutexExt;
 use pyo3::types::{PyDict, PyList};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Mutex, MutexGuard, mpsc};
 use std::time::{Duration, Instant};
 
@@ -48,7 +48,13 @@ pub struct PyRenderer {
     label: String,
     warnings: Vec<String>,
     channels: Vec<ChannelInfo>,
+    /// Threads waiting in [`PyRenderer::lock`].
+    waiting: AtomicUsize,
 }
+
+/// The longest a `render()` between two passes waits for the threads that asked for
+/// the renderer to get it.
+const HANDOFF_WAIT: Duration = Duration::from_millis(50);
 
 impl PyRenderer {
     /// Loads `source` and prepares it, with the GIL released.
@@ -95,15 +101,19 @@ impl PyRenderer {
             label: input.label,
             warnings: input.warnings,
             channels,
+            waiting: AtomicUsize::new(0),
         })
     }
 
     /// The renderer, locked without holding the GIL while waiting (another thread may
     /// be rendering).
     fn lock(&self, py: Python<'_>) -> PyResult<MutexGuard<'_, Renderer>> {
-        self.inner
-            .lock_py_attached(py)
-            .map_err(|_| errors::internal(py, POISONED))
+        // Counted while waiting, so that a `render()` between passes lets this
+        // thread in (see `work`).
+        self.waiting.fetch_add(1, Ordering::SeqCst);
+        let guard = self.inner.lock_py_attached(py);
+        self.waiting.fetch_sub(1, Ordering::SeqCst);
+        guard.map_err(|_| errors::internal(py, POISONED))
     }
 
     /// Runs passes until `target` samples per pixel (or `deadline`), on a worker thread,
@@ -133,7 +143,7 @@ impl PyRenderer {
             let worker = s.spawn(|| {
                 let _done = DoneOnDrop(done_tx);
                 std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                    work(inner, samples, deadline, &stop)
+                    work(inner, &self.waiting, samples, deadline, &stop)
                 }))
             });
             let mut interrupted = None;
@@ -229,6 +239,7 @@ impl Drop for DoneOnDrop {
 /// read the picture (or change the view) between them. `Err` when the lock is poisoned.
 fn work(
     inner: &Mutex<Renderer>,
+    waiting: &AtomicUsize,
     samples: Samples,
     deadline: Option<Instant>,
     stop: &AtomicBool,
@@ -259,6 +270,14 @@ fn work(
                     per_sample = Some(start.elapsed().as_secs_f64() / added as f64);
                 }
                 drop(r);
+                // A thread waiting for the renderer (`image()`, `samples_done`) gets it
+                // now: std's mutex is not fair, and relocking at once would keep it
+                // out until the last pass. It takes the lock within microseconds of
+                // its wake-up; the bound only keeps a lost wake-up from stalling us.
+                let handoff = Instant::now();
+                while waiting.load(Ordering::SeqCst) > 0 && handoff.elapsed() < HANDOFF_WAIT {
+                    std::thread::yield_now();
+                }
                 // As `--time-limit`: at least one sample per pixel is taken.
                 if deadline.is_some_and(|d| Instant::now() >= d) {
                     return Ok(PassOutcome::Aborted);
