@@ -99,7 +99,10 @@ def test_the_gil_is_released_while_rendering():
 
 
 def test_other_threads_read_the_picture_between_passes():
-    r = mdwt.Renderer(BRAIN_NII, width=128, spp=40, threads=1)
+    # render() takes passes of about 0.1 s: enough samples for several on any machine,
+    # each of which must let a waiting reader in (the renderer's lock is not fair).
+    spp = 400
+    r = mdwt.Renderer(BRAIN_NII, width=128, spp=spp, threads=1)
     seen = []
     worker = threading.Thread(target=r.render)
     worker.start()
@@ -107,8 +110,8 @@ def test_other_threads_read_the_picture_between_passes():
         seen.append(r.samples_done)
         time.sleep(0.01)
     worker.join()
-    assert r.samples_done == 40
-    assert any(0 < s < 40 for s in seen), seen
+    assert r.samples_done == spp
+    assert len({s for s in seen if 0 < s < spp}) >= 2, seen
 
 
 def test_ctrl_c_interrupts_a_long_render_quickly():
