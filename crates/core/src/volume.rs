@@ -505,9 +505,9 @@ fn scan_lanes<T: Voxel + PartialOrd>(v: &[T]) -> (Option<ValueRange>, u64) {
     const BLOCK: usize = L << 24;
     let (mut lo, mut hi) = ([v[first]; L], [v[first]; L]);
     let rest = &v[first..];
-    let tail = &rest[rest.len() / L * L..];
+    let (body, tail) = rest.split_at(rest.len() / L * L);
     let mut total_bad = first as u64;
-    for block in rest[..rest.len() - tail.len()].chunks(BLOCK) {
+    for block in body.chunks(BLOCK) {
         let mut bad = [0u32; L];
         for c in block.chunks_exact(L) {
             for i in 0..L {
