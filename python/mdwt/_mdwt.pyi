@@ -96,7 +96,7 @@ class Renderer:
     def render(self, spp: Optional[int] = None, time_limit: Optional[float] = None) -> Rgba:
         """Accumulates samples until ``spp`` per pixel are done (default: the renderer's
         ``spp``) or ``time_limit`` seconds have passed, and returns the picture. The GIL
-        is released; Ctrl-C stops the render within a round of samples and raises
+        is released; Ctrl-C stops the render within a few rounds of samples and raises
         ``KeyboardInterrupt`` (the samples done so far are kept)."""
     def render_pass(self, samples: int = 1) -> bool:
         """Adds ``samples`` samples to every pixel in one pass: ``True`` when it

@@ -301,8 +301,8 @@ impl PyRenderer {
 
     /// Accumulates samples until `spp` per pixel are done (default: the `spp` the
     /// renderer was made with), or `time_limit` seconds have passed, and returns the
-    /// picture. Releases the GIL; Ctrl-C stops it within a round of samples and raises
-    /// `KeyboardInterrupt` (the samples done so far are kept).
+    /// picture. Releases the GIL; Ctrl-C stops it within a few rounds of samples and
+    /// raises `KeyboardInterrupt` (the samples done so far are kept).
     #[pyo3(signature = (spp = None, time_limit = None))]
     fn render<'py>(
         &self,
@@ -337,7 +337,7 @@ impl PyRenderer {
         })
     }
 
-    /// Stops the pass in flight (from any thread) after its current round of samples.
+    /// Stops the pass in flight (from any thread) after the rounds of samples it is on.
     fn abort(&self) {
         self.abort.abort();
     }

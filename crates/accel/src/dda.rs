@@ -2,6 +2,8 @@
 
 use glam::{IVec3, UVec3, Vec3};
 
+pub mod packet;
+
 /// One step of a traversal: the ray is inside macrocell `cell` (linear index) for
 /// `t ∈ [t0, t1]`. Consecutive segments share endpoints, so they tile the traversed
 /// interval without gaps.

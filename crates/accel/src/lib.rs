@@ -13,7 +13,7 @@
 //! - [`Dda`]: the traversal of a ray through the macrocell grid, yielding
 //!   [`Segment`]s `(cell, t0, t1)` in ray order. The integrator's medium turns these
 //!   into majorant segments `(t0, t1, majorants)` for its trackers, which never see a
-//!   cell index.
+//!   cell index. [`DdaPacket`] steps eight of them at once, without branches.
 //! - [`TriangleBvh`] and [`InstanceBvh`]: bounding volume hierarchies (built in
 //!   parallel on the `obvhs` crate, which stays private to this crate) over all mesh
 //!   triangles, for nearest [`SurfaceHit`]s and shadow-ray occlusion, and over the
@@ -29,6 +29,7 @@ pub mod majorant;
 pub mod sizing;
 
 pub use bvh::{INSTANCE_LINEAR_SCAN_MAX, InstanceBvh, SurfaceHit, TriangleBvh};
+pub use dda::packet::{DdaPacket, PacketSegments};
 pub use dda::{Dda, Segment};
 pub use fine::FineMajorants;
 pub use macrocell::{GridError, MacrocellGrid};

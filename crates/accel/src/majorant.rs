@@ -85,6 +85,19 @@ impl MajorantGrid {
         &self.per_channel[i..i + self.channels]
     }
 
+    /// A grid of `channels` per-channel majorants per cell, cell by cell (sums, maxima
+    /// and the occupied box left empty), for the traversal's tests.
+    #[cfg(test)]
+    pub(crate) fn from_per_channel(channels: usize, per_channel: Vec<f32>) -> Self {
+        Self {
+            channels,
+            per_channel,
+            sum: Vec::new(),
+            max: Vec::new(),
+            occupied: None,
+        }
+    }
+
     /// Every cell's `N` per-channel majorants, cell by cell.
     pub(crate) fn per_channel(&self) -> &[f32] {
         &self.per_channel

@@ -390,8 +390,8 @@ MdwtStatus mdwt_renderer_render(const MdwtRenderer *renderer);
 MdwtStatus mdwt_renderer_render_pass(const MdwtRenderer *renderer, uint32_t samples);
 
 /**
- * Asks the pass in flight (or the next one) to stop after its current round of
- * samples. Safe to call from any thread while another renders.
+ * Asks the pass in flight (or the next one) to stop after the rounds of samples
+ * each band of rows is on (at most 16). Safe to call from any thread while another renders.
  */
 MdwtStatus mdwt_renderer_abort(const MdwtRenderer *renderer);
 

@@ -139,8 +139,8 @@ fn outcome(o: PassOutcome) -> MdwtStatus {
     }
 }
 
-/// Asks the pass in flight (or the next one) to stop after its current round of
-/// samples. Safe to call from any thread while another renders.
+/// Asks the pass in flight (or the next one) to stop after the rounds of samples
+/// each band of rows is on (at most 16). Safe to call from any thread while another renders.
 #[unsafe(no_mangle)]
 pub extern "C" fn mdwt_renderer_abort(renderer: *const MdwtRenderer) -> MdwtStatus {
     entry(|| {

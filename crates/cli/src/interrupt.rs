@@ -3,7 +3,7 @@
 //!
 //! The signal handlers only set atomics (all a handler may safely do, through
 //! `signal-hook`); a small watcher thread turns the first signal into
-//! [`AbortHandle::abort`], which stops the renderer's pass within one round of samples.
+//! [`AbortHandle::abort`], which stops the renderer's pass within a few rounds of samples.
 
 use mdwt_integrator::AbortHandle;
 use std::sync::Arc;

@@ -1119,6 +1119,14 @@ impl ChannelMajorants<'_> {
     }
 }
 
+impl<'a> PerChannel<'a> {
+    /// The majorant grid and the ray's density scale.
+    #[inline(always)]
+    pub fn parts(self) -> (&'a MajorantGrid, f32) {
+        (self.0, self.1)
+    }
+}
+
 impl<'a> MajorantKind for PerChannel<'a> {
     type Majorant = ChannelMajorants<'a>;
     #[inline(always)]
@@ -1171,6 +1179,14 @@ impl MajorantKind for BlendOf<'_> {
 pub(crate) struct Segments<K: MajorantKind> {
     dda: Dda,
     kind: K,
+}
+
+impl<K: MajorantKind> Segments<K> {
+    /// The traversal and the majorants it reads, for a packet of walks.
+    #[inline(always)]
+    pub fn into_parts(self) -> (Dda, K) {
+        (self.dda, self.kind)
+    }
 }
 
 impl Segments<PerChannel<'_>> {

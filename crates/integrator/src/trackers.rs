@@ -10,7 +10,9 @@
 use crate::medium::{MAX_CHANNELS, MediumRay};
 use crate::settings::Blend;
 use crate::tracking::{Counters, Event, sample_t_maj, track_segment};
-use glam::Vec3;
+use glam::{UVec3, Vec3};
+use mdwt_accel::dda::packet::{LANES, Mask};
+use mdwt_accel::{Dda, DdaPacket};
 use mdwt_core::Rng;
 
 /// A real collision.
@@ -206,6 +208,73 @@ fn one_dda_n<const N: usize>(
         }
     }
     None
+}
+
+/// [`one_dda_n`] for [`LANES`] rays of one medium at once, lane `i` walking `rays[i]`
+/// (none: no walk, no hit) with `rngs[i]`: the DDA steps and the free crossings of all lanes go
+/// together, branch-free (see [`DdaPacket`]), and a lane whose clocks run out in a
+/// segment is tracked there alone, as the scalar tracker would. Every lane draws the
+/// same random numbers, makes the same decisions and returns the same hit as
+/// `one_dda_n` on its ray; the counters are the sum over the lanes.
+pub(crate) fn one_dda_packet<const N: usize>(
+    rays: &[Option<MediumRay<'_>>; LANES],
+    rngs: &mut [Rng; LANES],
+    counters: &mut Counters,
+) -> [Option<Hit>; LANES] {
+    let mut hits = [None; LANES];
+    let mut tau = [[0.0f32; LANES]; N];
+    let mut scale = [0.0f32; LANES];
+    let mut active: Mask = 0;
+    let mut grid = None;
+    let ended = || Dda::new(Vec3::ZERO, Vec3::X, 0.0, 0.0, UVec3::ONE, 1.0);
+    let mut ddas: [Dda; LANES] = std::array::from_fn(|_| ended());
+    for (i, ray) in rays.iter().enumerate() {
+        let Some(ray) = ray.as_ref().filter(|r| r.num_channels() == N) else {
+            continue;
+        };
+        for tau in &mut tau {
+            tau[i] = rngs[i].exponential();
+        }
+        let (dda, kind) = ray.segments(ray.per_channel(), ray.t1).into_parts();
+        let (g, s) = kind.parts();
+        grid = Some(g);
+        active |= 1 << i;
+        ddas[i] = dda;
+        scale[i] = s;
+    }
+    let Some(grid) = grid else {
+        return hits;
+    };
+    let mut packet = DdaPacket::new(&ddas);
+    while active != 0 {
+        let crossing = packet.walk_free::<N>(grid, &scale, &mut tau, active);
+        active = crossing.active;
+        let (s, mut pending) = (crossing.segments, crossing.pending);
+        while pending != 0 {
+            let i = pending.trailing_zeros() as usize;
+            pending &= pending - 1;
+            let Some(ray) = &rays[i] else { continue };
+            let maj = grid.channels(s.cell[i]);
+            let mut clocks: [f32; N] = std::array::from_fn(|k| tau[k][i]);
+            let found = nearest_in_segment(
+                ray,
+                s.t0[i],
+                s.t1[i],
+                &mut clocks,
+                |k| maj[k] * scale[i],
+                &mut rngs[i],
+                counters,
+            );
+            for (tau, c) in tau.iter_mut().zip(clocks) {
+                tau[i] = c;
+            }
+            if let Some((k, t)) = found {
+                hits[i] = Some(channel_hit(ray, k, t));
+                active &= !(1 << i);
+            }
+        }
+    }
+    hits
 }
 
 /// Method #2 with clocks: all N exponential clocks in flight at once; the nearest is
@@ -470,6 +539,89 @@ mod tests {
                 assert_eq!(a, b, "{channels} channels, ray {i}");
                 assert_eq!(ca, cb);
                 assert_eq!(ra.next_u32(), rb.next_u32());
+            }
+        }
+    }
+
+    /// A packet walks each lane exactly as `one_dda_n` walks its ray alone: the same
+    /// hits, the same random numbers left, the same counts in sum; with lanes that have
+    /// no ray, rays that miss, a scaled placement (a density scale per ray) and grids
+    /// with and without a fine level.
+    #[test]
+    fn packets_walk_each_lane_as_one_dda_does() {
+        fn packet<const N: usize>(medium: &VolumeMedium, seed: u64) {
+            let mut found = 0;
+            for p in 0..60u64 {
+                let mut rays = [None; LANES];
+                let mut r = Rng::new(seed, p);
+                for (l, ray) in rays.iter_mut().enumerate() {
+                    if (p + l as u64) % 7 == 3 {
+                        continue;
+                    }
+                    let o = Vec3::new(r.next_f32() * 60.0 - 15.0, r.next_f32() * 40.0 - 8.0, -9.0);
+                    let target = Vec3::new(
+                        r.next_f32() * 24.0,
+                        r.next_f32() * 20.0,
+                        r.next_f32() * 13.0,
+                    );
+                    let dir = if l == 5 {
+                        Vec3::Z
+                    } else {
+                        (target - o).normalize()
+                    };
+                    *ray = medium.ray(&Ray::new(o, dir), 0.0, f32::INFINITY);
+                }
+                let mut rngs: [Rng; LANES] = std::array::from_fn(|l| Rng::new(p, l as u64));
+                let mut counters = Counters::default();
+                let hits = one_dda_packet::<N>(&rays, &mut rngs, &mut counters);
+                found += hits.iter().flatten().count();
+                let mut alone = Counters::default();
+                for l in 0..LANES {
+                    let mut rng = Rng::new(p, l as u64);
+                    let hit = rays[l].and_then(|ray| one_dda_n::<N>(&ray, &mut rng, &mut alone));
+                    assert_eq!(hits[l], hit, "{N} channels, packet {p}, lane {l}");
+                    assert_eq!(rngs[l].next_u32(), rng.next_u32(), "packet {p}, lane {l}");
+                }
+                assert_eq!(counters, alone, "packet {p}");
+            }
+            assert!(found > 50, "{N} channels: {found} hits");
+        }
+        for channels in 1..=4usize {
+            let d = UVec3::new(21, 17, 13);
+            let n = (d.x * d.y * d.z) as usize;
+            let mut rng = Rng::new(channels as u64, 2);
+            let chans = (0..channels)
+                .map(|_| {
+                    let v: Vec<u8> = (0..n)
+                        .map(|_| {
+                            let x = rng.next_u32();
+                            if x % 3 == 0 { 0 } else { x as u8 }
+                        })
+                        .collect();
+                    Arc::new(Channel::new("c", d, VoxelData::U8(v.into())).unwrap())
+                })
+                .collect();
+            let volume = Arc::new(Volume::new(d, glam::Vec3::ONE, chans).unwrap());
+            let tf =
+                TransferFunction::new(vec![[0.0, 1.0, 0.5, 0.2]], vec![[0.0, 0.0], [1.0, 0.3]])
+                    .with_domain(0.0, 255.0);
+            let tfs = vec![tf; channels];
+            let placements = [
+                Affine3A::IDENTITY,
+                Affine3A::from_scale(Vec3::new(1.1, 0.8, 1.3)),
+            ];
+            for (k, placement) in placements.into_iter().enumerate() {
+                for cell in [2, 8] {
+                    let medium =
+                        VolumeMedium::new(volume.clone(), placement, &tfs, 1.0, cell).unwrap();
+                    let seed = (channels * 10 + k) as u64 + cell as u64 * 100;
+                    match channels {
+                        1 => packet::<1>(&medium, seed),
+                        2 => packet::<2>(&medium, seed),
+                        3 => packet::<3>(&medium, seed),
+                        _ => packet::<4>(&medium, seed),
+                    }
+                }
             }
         }
     }

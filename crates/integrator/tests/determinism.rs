@@ -162,3 +162,52 @@ fn a_chosen_macrocell_size_renders_as_that_size_given() {
     assert_eq!(given, sizes);
     assert_same_bits("chosen vs given macrocell sizes", &auto, &fixed);
 }
+
+/// Method #2 traces a pixel's samples eight at a time, their rays walked together
+/// (`one_dda_packet`), except where extra layers are kept; the layers' sample-by-sample
+/// path gives the same bits, for 1 to 4 channels, with and without a light.
+#[test]
+fn samples_traced_in_packets_are_the_samples_traced_alone() {
+    for channels in 1..=4 {
+        let vol = random_volume(UVec3::new(10, 9, 8), channels, 40 + channels as u64);
+        let tfs = (0..channels)
+            .map(|k| ramp_tf([0.9, 0.2, 0.1 * k as f32], [1.0, 0.9, 0.3], 0.5))
+            .collect();
+        let mut scene = scene_with(vol, tfs, Affine3A::IDENTITY);
+        scene.camera = self::scene().camera;
+        for light in [false, true] {
+            if light {
+                scene.lights = vec![mdwt_core::Light::Directional {
+                    direction: Vec3::new(-0.3, -1.0, -0.5),
+                    irradiance: Vec3::splat(1.5),
+                }];
+            }
+            let render = |aovs: mdwt_integrator::Aovs| {
+                let mut r = Renderer::new(
+                    &scene,
+                    RenderSettings {
+                        aovs,
+                        ..settings(Method::OneDda, 2, 24)
+                    },
+                )
+                .expect("renderer");
+                r.render();
+                r.image()
+            };
+            let packets = render(mdwt_integrator::Aovs::default());
+            let alone = render(mdwt_integrator::Aovs {
+                depth: true,
+                ..Default::default()
+            });
+            assert!(
+                packets.pixels.iter().any(|p| p[3] > 0.0),
+                "{channels}: empty"
+            );
+            assert_same_bits(
+                &format!("{channels} channels, light {light}: packets vs alone"),
+                &packets,
+                &alone,
+            );
+        }
+    }
+}

@@ -4,8 +4,8 @@
 //!
 //! The window never waits for a pass. It sends a command on a channel and, through
 //! [`Link::send`], aborts the pass in flight if a picture of that pass's view has
-//! already been shown: the pass stops within a round of samples and the render thread
-//! takes the command at once. Otherwise (the first pass of a view) input does not
+//! already been shown: the pass stops within a few rounds of samples and the render
+//! thread takes the command at once. Otherwise (the first pass of a view) input does not
 //! abort it (only quitting does), so that a continuous drag still shows a new picture
 //! after every pass; and a frame is published only once every pixel has a sample.
 //!

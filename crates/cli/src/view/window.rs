@@ -77,7 +77,7 @@ pub fn run(
     drop(app);
     // A render thread still loading or building cannot be interrupted and holds
     // nothing worth waiting for: the process ends without it. Once it renders, it
-    // stops within a round of samples (after finishing a screenshot it is writing).
+    // stops within a few rounds of samples (after finishing a screenshot it is writing).
     let joined = if rendering {
         thread.join().is_ok()
     } else {

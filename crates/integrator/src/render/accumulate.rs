@@ -2,9 +2,10 @@
 //! layers, filled in parallel bands of rows, and the image built from them.
 //!
 //! Each band counts the samples per pixel it holds. A pass brings every band up to a
-//! target count, one sample per pixel at a time, checking between those rounds
-//! whether it was asked to stop; so a cancelled pass leaves every band with whole
-//! samples (some bands one round ahead of others), each pixel still the mean of its
+//! target count, a few rounds (one sample per pixel each) at a time, taking a pixel's
+//! samples of those rounds one after the other, and checking between visits whether
+//! it was asked to stop; so a cancelled pass leaves every band with whole samples
+//! (some bands a few rounds ahead of others), each pixel still the mean of its
 //! samples `0..n`, and the next pass completes the bands that are behind first. Sample
 //! `s` of a pixel always uses the same random numbers and is added in order, so the
 //! image never depends on how the samples were split into passes or threads.
@@ -18,6 +19,7 @@ mod sums;
 use super::SampleResult;
 use crate::settings::Aovs;
 use crate::tracking::Counters;
+use mdwt_accel::dda::packet::LANES;
 use mdwt_core::Image;
 use mdwt_core::image::Layer;
 use mdwt_core::memory::{self, OutOfMemory};
@@ -28,7 +30,19 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 /// small image, large enough that task overhead vanishes.
 const BAND_ROWS: usize = 4;
 
+/// Rounds of samples a band takes pixel by pixel before it looks at the abort flag
+/// again: a pixel's consecutive samples walk the same macrocells and voxels, still in
+/// cache from the one before (the Mitsuba workload, one thread: 3 % less time than
+/// round by round, BENCHMARKS.md). Small enough that an abort still lands within a
+/// few milliseconds of a band's work.
+const ROUNDS_PER_VISIT: u32 = 16;
+
 pub use sums::{SampleSet, SumsError, SumsMerge, SumsPart, SumsPartMut};
+
+/// Traces [`LANES`] samples `s` of pixel `(px, py)` at once, each what the one-sample
+/// closure of [`PixelSums::add_samples`] returns for it (only the RGBA is used).
+pub(crate) type PacketFn<'a> =
+    dyn Fn(u32, u32, &[u32; LANES], &mut Counters) -> [SampleResult; LANES] + Sync + 'a;
 
 /// The accumulation under the name the renderer has always used for it.
 pub(super) type Accum = PixelSums;
@@ -182,8 +196,10 @@ impl Accum {
     }
 
     /// Brings every band to `target` samples per pixel, traced by
-    /// `sample(px, py, s, counters)`, in parallel on the current rayon pool; stops at
-    /// the next whole round of samples once `abort` is set. The `k`-th sample a band
+    /// `sample(px, py, s, counters)`, in parallel on the current rayon pool, each band
+    /// up to [`ROUNDS_PER_VISIT`] rounds at a time, pixel by pixel (a pixel's samples
+    /// in order; [`LANES`] at a time by `packet`, when given, for bands without extra
+    /// layers); stops at the next such visit once `abort` is set. The `k`-th sample a band
     /// takes is sample `s = set.index(k)` of its pixels (every sample in order for
     /// [`SampleSet::ALL`]). Returns the summed work counters.
     pub(crate) fn add_samples(
@@ -192,6 +208,7 @@ impl Accum {
         set: SampleSet,
         abort: &AtomicBool,
         sample: impl Fn(u32, u32, u32, &mut Counters) -> SampleResult + Sync,
+        packet: Option<&PacketFn<'_>>,
     ) -> Counters {
         let width = self.width;
         let band = width * BAND_ROWS;
@@ -217,29 +234,45 @@ impl Accum {
                 let plain = depth.is_none() && channel.is_none() && dsamples.is_none();
                 let row0 = (b * BAND_ROWS) as u32;
                 while *done < target && !abort.load(Ordering::Relaxed) {
-                    let (k, s) = (*done, set.index(*done));
+                    let k = *done;
+                    let rounds = k..k + (target - k).min(ROUNDS_PER_VISIT);
                     if plain {
                         for (y, row) in (row0..).zip(rgba.chunks_mut(width)) {
                             for (x, sums) in (0..).zip(row) {
-                                add_rgba(sums, &sample(x, y, s, &mut counters).rgba, k == 0);
+                                let mut j = rounds.start;
+                                while let Some(packet) =
+                                    packet.filter(|_| rounds.end - j >= LANES as u32)
+                                {
+                                    let s = std::array::from_fn(|l| set.index(j + l as u32));
+                                    for r in &packet(x, y, &s, &mut counters) {
+                                        add_rgba(sums, &r.rgba, j == 0);
+                                        j += 1;
+                                    }
+                                }
+                                for j in j..rounds.end {
+                                    let r = sample(x, y, set.index(j), &mut counters);
+                                    add_rgba(sums, &r.rgba, j == 0);
+                                }
                             }
                         }
                     } else {
                         for (i, rgba) in rgba.iter_mut().enumerate() {
                             let pixel = b * band + i;
                             let (px, py) = ((pixel % width) as u32, (pixel / width) as u32);
-                            PixelAccum::in_band(
+                            let mut acc = PixelAccum::in_band(
                                 rgba,
                                 depth.as_deref_mut(),
                                 channel.as_deref_mut(),
                                 dsamples.as_deref_mut(),
                                 i,
                                 slots,
-                            )
-                            .add(&sample(px, py, s, &mut counters), k == 0);
+                            );
+                            for j in rounds.clone() {
+                                acc.add(&sample(px, py, set.index(j), &mut counters), j == 0);
+                            }
                         }
                     }
-                    *done = k + 1;
+                    *done = rounds.end;
                 }
                 density.fetch_add(counters.density_samples, Ordering::Relaxed);
                 nulls.fetch_add(counters.null_collisions, Ordering::Relaxed);

@@ -26,8 +26,9 @@ use crate::shade::Shader;
 use crate::trackers::Hit;
 use crate::tracking::Counters;
 use crate::world::World;
-use accumulate::Accum;
+use accumulate::{Accum, PacketFn};
 use glam::Vec3;
+use mdwt_accel::dda::packet::LANES;
 use mdwt_core::camera::CameraRays;
 use mdwt_core::{Aabb, Camera, Exposure, Image, Light, Scene, TransferFunction};
 use rayon::prelude::*;
@@ -108,7 +109,8 @@ pub struct Renderer {
 pub struct AbortHandle(Arc<AtomicBool>);
 
 impl AbortHandle {
-    /// Asks the pass in flight to stop as soon as its current round of samples is done.
+    /// Asks the pass in flight to stop as soon as the rounds of samples each band is on
+    /// (at most 16) are done.
     pub fn abort(&self) {
         self.0.store(true, Ordering::Relaxed);
     }
@@ -417,17 +419,36 @@ impl Renderer {
             Technique::March => None,
         };
         let miss = this.background_sample();
+        let covers = |px, py| footprint.as_ref().is_none_or(|f| f.covers(px, py));
+        let packet = |px, py, s: &[u32; LANES], counters: &mut Counters| {
+            if covers(px, py) {
+                this.sample_packet(px, py, s, counters)
+            } else {
+                [miss; LANES]
+            }
+        };
+        let packet: Option<&PacketFn<'_>> = this.packets_apply().then_some(&packet);
         let counters = this.pool.install(|| match &footprint {
-            Some(f) => accum.add_samples(target, set, &this.abort, |px, py, s, counters| {
-                if f.covers(px, py) {
-                    this.sample(px, py, s, counters)
-                } else {
-                    miss
-                }
-            }),
-            None => accum.add_samples(target, set, &this.abort, |px, py, s, counters| {
-                this.sample(px, py, s, counters)
-            }),
+            Some(f) => accum.add_samples(
+                target,
+                set,
+                &this.abort,
+                |px, py, s, counters| {
+                    if f.covers(px, py) {
+                        this.sample(px, py, s, counters)
+                    } else {
+                        miss
+                    }
+                },
+                packet,
+            ),
+            None => accum.add_samples(
+                target,
+                set,
+                &this.abort,
+                |px, py, s, counters| this.sample(px, py, s, counters),
+                packet,
+            ),
         });
         self.accum = accum;
         self.stats.spp = self.accum.spp();

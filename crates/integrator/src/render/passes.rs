@@ -6,7 +6,7 @@
 //! last band) and the pool's threads sleep and wake between passes. On the Mitsuba
 //! workload, 16 passes of 1 spp against one of 16 cost 8 % of the whole process
 //! (BENCHMARKS.md). The image is the same however the samples are split, and an abort
-//! stops a pass within one round of samples whatever its size; so passes should be as
+//! stops a pass within a few rounds of samples (at most 16) whatever its size; so passes should be as
 //! long as whoever looks between them allows.
 
 /// Samples per pixel for the next pass of a series that should each last about

@@ -5,8 +5,11 @@ use super::{Renderer, SampleResult};
 use crate::march::{march, march_transmittance};
 use crate::settings::Technique;
 use crate::shade::ShadowRay;
-use crate::trackers::{Hit, Tracker};
+use crate::trackers::{Hit, Tracker, one_dda_packet};
 use crate::tracking::Counters;
+use glam::Vec3;
+use mdwt_accel::SurfaceHit;
+use mdwt_accel::dda::packet::LANES;
 use mdwt_core::{Ray, Rng};
 
 /// RGBA, the first real collision (trackers), the depth of the sample.
@@ -74,6 +77,90 @@ impl Renderer {
         let surface = self.world.nearest_surface(ray, f32::INFINITY);
         let t_s = surface.map_or(f32::INFINITY, |s| s.t);
         let hit = self.world.first_collision(tracker, ray, t_s, rng, counters);
+        self.shade_tracked(hit, surface, ray, rng, counters)
+    }
+
+    /// Whether [`sample_packet`](Self::sample_packet) can trace this renderer's
+    /// samples: method #2 (`1dda`) of one instance of at most 4 channels, no surfaces.
+    pub(super) fn packets_apply(&self) -> bool {
+        matches!(
+            self.settings.method.technique(),
+            Technique::Track(Tracker::OneDda)
+        ) && self.world.meshes.is_empty()
+            && matches!(self.world.media.as_slice(), [m] if (1..=4).contains(&m.num_channels()))
+    }
+
+    /// Samples `s[l]` of pixel `(px, py)`, each exactly what [`sample`](Self::sample)
+    /// returns for it (`density_samples` aside: 0, the counters take them), their
+    /// camera rays tracked together (see [`one_dda_packet`]). Only where
+    /// [`packets_apply`](Self::packets_apply).
+    pub(super) fn sample_packet(
+        &self,
+        px: u32,
+        py: u32,
+        s: &[u32; LANES],
+        counters: &mut Counters,
+    ) -> [SampleResult; LANES] {
+        match self.world.media[0].num_channels() {
+            1 => self.packet_n::<1>(px, py, s, counters),
+            2 => self.packet_n::<2>(px, py, s, counters),
+            3 => self.packet_n::<3>(px, py, s, counters),
+            _ => self.packet_n::<4>(px, py, s, counters),
+        }
+    }
+
+    fn packet_n<const N: usize>(
+        &self,
+        px: u32,
+        py: u32,
+        s: &[u32; LANES],
+        counters: &mut Counters,
+    ) -> [SampleResult; LANES] {
+        let pixel = py as u64 * self.settings.width as u64 + px as u64;
+        let mut rngs: [Rng; LANES] =
+            std::array::from_fn(|l| Rng::for_sample(self.settings.seed, pixel, s[l] as u64));
+        let mut rays = [Ray::new(Vec3::ZERO, Vec3::X); LANES];
+        for (ray, rng) in rays.iter_mut().zip(&mut rngs) {
+            let (jx, jy) = if self.settings.jitter {
+                (rng.next_f32(), rng.next_f32())
+            } else {
+                (0.5, 0.5)
+            };
+            *ray = self.rays.ray(px as f32 + jx, py as f32 + jy);
+        }
+        // As `World::first_collision` of one instance and no surface.
+        let medium = &self.world.media[0];
+        let mut walks = [None; LANES];
+        for (walk, ray) in walks.iter_mut().zip(&rays) {
+            *walk = medium.ray(ray, 0.0, f32::INFINITY);
+        }
+        let hits = one_dda_packet::<N>(&walks, &mut rngs, counters);
+        let mut out = [self.background_sample(); LANES];
+        for l in 0..LANES {
+            let (rgba, hit, depth) =
+                self.shade_tracked(hits[l], None, &rays[l], &mut rngs[l], counters);
+            out[l] = SampleResult {
+                rgba,
+                hit,
+                depth,
+                density_samples: 0,
+            };
+        }
+        out
+    }
+
+    /// A Woodcock sample's colour from its first real collision `hit` (before the
+    /// nearest surface `surface`): `c_m · S` at the collision; else the shaded surface;
+    /// else the background.
+    #[inline(always)]
+    fn shade_tracked(
+        &self,
+        hit: Option<Hit>,
+        surface: Option<SurfaceHit>,
+        ray: &Ray,
+        rng: &mut Rng,
+        counters: &mut Counters,
+    ) -> Traced {
         let visibility = |shadow: &ShadowRay| self.tracked_visibility(shadow, rng, counters);
         match (hit, surface) {
             (Some(h), _) => {
