@@ -95,6 +95,11 @@ impl Dda {
         }
     }
 
+    /// A traversal that has ended: it yields nothing (an empty lane of a packet).
+    pub fn ended() -> Self {
+        Self::new(Vec3::ZERO, Vec3::X, 0.0, 0.0, UVec3::ONE, 1.0)
+    }
+
     /// The cell the traversal is in.
     pub fn cell(&self) -> UVec3 {
         self.cell.as_uvec3()

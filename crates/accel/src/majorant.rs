@@ -99,7 +99,7 @@ impl MajorantGrid {
     }
 
     /// Every cell's `N` per-channel majorants, cell by cell.
-    pub(crate) fn per_channel(&self) -> &[f32] {
+    pub fn per_channel(&self) -> &[f32] {
         &self.per_channel
     }
 

@@ -10,7 +10,7 @@
 use crate::medium::{MAX_CHANNELS, MediumRay};
 use crate::settings::Blend;
 use crate::tracking::{Counters, Event, sample_t_maj, track_segment};
-use glam::{UVec3, Vec3};
+use glam::Vec3;
 use mdwt_accel::dda::packet::{LANES, Mask};
 use mdwt_accel::{Dda, DdaPacket};
 use mdwt_core::Rng;
@@ -226,8 +226,7 @@ pub(crate) fn one_dda_packet<const N: usize>(
     let mut scale = [0.0f32; LANES];
     let mut active: Mask = 0;
     let mut grid = None;
-    let ended = || Dda::new(Vec3::ZERO, Vec3::X, 0.0, 0.0, UVec3::ONE, 1.0);
-    let mut ddas: [Dda; LANES] = std::array::from_fn(|_| ended());
+    let mut ddas: [Dda; LANES] = std::array::from_fn(|_| Dda::ended());
     for (i, ray) in rays.iter().enumerate() {
         let Some(ray) = ray.as_ref().filter(|r| r.num_channels() == N) else {
             continue;
@@ -247,7 +246,7 @@ pub(crate) fn one_dda_packet<const N: usize>(
     };
     let mut packet = DdaPacket::new(&ddas);
     while active != 0 {
-        let crossing = packet.walk_free::<N>(grid, &scale, &mut tau, active);
+        let crossing = packet.walk_free::<N>(grid.per_channel(), &scale, &mut tau, active);
         active = crossing.active;
         let (s, mut pending) = (crossing.segments, crossing.pending);
         while pending != 0 {

@@ -8,6 +8,7 @@
 //! bit for bit the segments `Dda` `i` would (tested below).
 
 use super::Dda;
+#[cfg(doc)]
 use crate::MajorantGrid;
 
 /// Rays per packet: one 256-bit register of `f32`.
@@ -99,76 +100,6 @@ impl DdaPacket {
         self.step_lanes()
     }
 
-    /// [`step`](Self::step) in AVX2 registers: the same operations on all lanes.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn step_avx2(&mut self) -> PacketSegments {
-        use std::arch::x86_64::*;
-        // SAFETY (every unaligned load and store below): each array holds LANES = 8
-        // values of 4 bytes, one 256-bit register.
-        let ld = |a: &[f32; LANES]| unsafe { _mm256_loadu_ps(a.as_ptr()) };
-        let ldi = |a: &[i32; LANES]| unsafe { _mm256_loadu_si256(a.as_ptr().cast()) };
-        let st = |a: &mut [f32; LANES], v| unsafe { _mm256_storeu_ps(a.as_mut_ptr(), v) };
-        let sti =
-            |a: &mut [i32; LANES], v| unsafe { _mm256_storeu_si256(a.as_mut_ptr().cast(), v) };
-        let lt = |a, b| _mm256_cmp_ps::<_CMP_LT_OQ>(a, b);
-        let (tx, ty, tz) = (
-            ld(&self.t_next[0]),
-            ld(&self.t_next[1]),
-            ld(&self.t_next[2]),
-        );
-        let x_lt_y = lt(tx, ty);
-        let on_x = _mm256_and_ps(x_lt_y, lt(tx, tz));
-        let on_y = _mm256_andnot_ps(x_lt_y, lt(ty, tz));
-        let on_z = _mm256_andnot_ps(
-            _mm256_or_ps(on_x, on_y),
-            _mm256_castsi256_ps(_mm256_set1_epi32(-1)),
-        );
-        let tn = _mm256_blendv_ps(_mm256_blendv_ps(tz, ty, on_y), tx, on_x);
-        let (t0, t_end) = (ld(&self.t), ld(&self.t_end));
-        let t1 = _mm256_blendv_ps(t_end, tn, lt(tn, t_end));
-        let t1 = _mm256_blendv_ps(t0, t1, lt(t0, t1));
-        let alive = lt(t0, t_end);
-        let mut out = PacketSegments {
-            live: _mm256_movemask_ps(alive) as Mask,
-            ..PacketSegments::default()
-        };
-        let linear = ldi(&self.linear);
-        sti(bytemuck_u32(&mut out.cell), linear);
-        st(&mut out.t0, t0);
-        st(&mut out.t1, t1);
-        let mut stride = _mm256_setzero_si256();
-        let mut left = _mm256_setzero_si256();
-        for (a, on) in [on_x, on_y, on_z].into_iter().enumerate() {
-            let moved = _mm256_castps_si256(_mm256_and_ps(alive, on));
-            let old = ldi(&self.cell[a]);
-            let cell = _mm256_add_epi32(old, ldi(&self.step[a]));
-            sti(&mut self.cell[a], _mm256_blendv_epi8(old, cell, moved));
-            let old = ld(&self.face[a]);
-            let face = _mm256_add_ps(old, ld(&self.face_step[a]));
-            let next = _mm256_mul_ps(
-                _mm256_sub_ps(face, ld(&self.origin[a])),
-                ld(&self.inv_dir[a]),
-            );
-            let m = _mm256_castsi256_ps(moved);
-            st(&mut self.face[a], _mm256_blendv_ps(old, face, m));
-            let old = ld(&self.t_next[a]);
-            st(&mut self.t_next[a], _mm256_blendv_ps(old, next, m));
-            stride = _mm256_add_epi32(stride, _mm256_and_si256(moved, ldi(&self.stride[a])));
-            left = _mm256_or_si256(
-                left,
-                _mm256_and_si256(moved, _mm256_cmpeq_epi32(cell, ldi(&self.stop[a]))),
-            );
-        }
-        sti(&mut self.linear, _mm256_add_epi32(linear, stride));
-        st(&mut self.t, _mm256_blendv_ps(t0, t1, alive));
-        st(
-            &mut self.t_end,
-            _mm256_blendv_ps(t_end, t1, _mm256_castsi256_ps(left)),
-        );
-        out
-    }
-
     /// [`step`](Self::step) lane by lane, where AVX2 is missing.
     #[inline(always)]
     fn step_lanes(&mut self) -> PacketSegments {
@@ -233,111 +164,32 @@ pub struct Crossing {
 impl DdaPacket {
     /// Steps the `active` lanes through cells in which none of their `N` clocks runs
     /// out, charging each clock `k` of lane `i` the optical depth `(t1 − t0) · m`
-    /// crossed (`m` channel `k`'s majorant in `majorants` times `scale[i]`), until a
-    /// lane's clock would run out in its segment or every walk has ended; lanes whose
-    /// walk ends leave `active`. Each lane's arithmetic is the scalar free crossing's.
-    /// The majorant grid must have `N` channels and hold every cell the lanes visit.
+    /// crossed (`m` the `k`-th of the cell's `N` majorants in `values`, cell by cell
+    /// as [`MajorantGrid::per_channel`] holds them, times
+    /// `scale[i]`), until a lane's clock would run out in its segment or every walk has
+    /// ended; lanes whose walk ends leave `active`. Each lane's arithmetic is the
+    /// scalar free crossing's. `values` must hold every cell the lanes visit (a cell
+    /// beyond it reads the last one: no walk over its own grid goes there).
     #[inline]
     pub fn walk_free<const N: usize>(
         &mut self,
-        majorants: &MajorantGrid,
+        values: &[f32],
         scale: &[f32; LANES],
         clocks: &mut [[f32; LANES]; N],
         active: Mask,
     ) -> Crossing {
-        let values = majorants.per_channel();
-        assert_eq!(
-            majorants.num_channels(),
-            N,
-            "majorants of another channel count"
-        );
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2.
-            return unsafe { self.walk_free_avx2::<N>(values, scale, clocks, active) };
+        {
+            if std::arch::is_x86_feature_detected!("avx512vl") {
+                // SAFETY: the CPU has AVX-512VL (and so AVX2).
+                return unsafe { self.walk_free_avx512::<N>(values, scale, clocks, active) };
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2.
+                return unsafe { self.walk_free_avx2::<N>(values, scale, clocks, active) };
+            }
         }
         self.walk_free_lanes::<N>(values, scale, clocks, active)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn walk_free_avx2<const N: usize>(
-        &mut self,
-        values: &[f32],
-        scales: &[f32; LANES],
-        clocks: &mut [[f32; LANES]; N],
-        mut active: Mask,
-    ) -> Crossing {
-        use std::arch::x86_64::*;
-        // SAFETY: as in `step_avx2`.
-        let ld = |a: &[f32; LANES]| unsafe { _mm256_loadu_ps(a.as_ptr()) };
-        let scale = ld(scales);
-        if values.is_empty() {
-            return Crossing::default();
-        }
-        // Gather indices are i32: a grid too large for them walks lane by lane.
-        let Ok(last) = i32::try_from(values.len() - 1) else {
-            return self.walk_free_lanes::<N>(values, scales, clocks, active);
-        };
-        let last = _mm256_set1_epi32(last);
-        loop {
-            let segments = self.step_avx2();
-            active &= segments.live;
-            if active == 0 {
-                return Crossing {
-                    segments,
-                    pending: 0,
-                    active,
-                };
-            }
-            // SAFETY: as above; `cells` holds 8 indices.
-            let cells = unsafe { _mm256_loadu_si256(segments.cell.as_ptr().cast()) };
-            let len = _mm256_sub_ps(ld(&segments.t1), ld(&segments.t0));
-            let on = lane_mask(active);
-            let mut free = on;
-            let mut depth = [_mm256_setzero_ps(); N];
-            for (k, d) in depth.iter_mut().enumerate() {
-                let index = _mm256_add_epi32(
-                    _mm256_mullo_epi32(cells, _mm256_set1_epi32(N as i32)),
-                    _mm256_set1_epi32(k as i32),
-                );
-                // SAFETY: the index is clamped into `values` (a walk over this grid
-                // never leaves it; the clamp keeps a broken promise from reading
-                // outside), and inactive lanes read nothing.
-                let m = unsafe {
-                    _mm256_mask_i32gather_ps::<4>(
-                        _mm256_setzero_ps(),
-                        values.as_ptr(),
-                        _mm256_min_epu32(index, last),
-                        on,
-                    )
-                };
-                *d = _mm256_mul_ps(len, _mm256_mul_ps(m, scale));
-                free = _mm256_and_ps(free, _mm256_cmp_ps::<_CMP_GE_OQ>(ld(&clocks[k]), *d));
-            }
-            let pending = active & !(_mm256_movemask_ps(free) as Mask);
-            if pending == 0 {
-                for (k, d) in depth.iter().enumerate() {
-                    let c = ld(&clocks[k]);
-                    let charged = _mm256_blendv_ps(c, _mm256_sub_ps(c, *d), free);
-                    // SAFETY: as above.
-                    unsafe { _mm256_storeu_ps(clocks[k].as_mut_ptr(), charged) };
-                }
-                continue;
-            }
-            // The lanes that are free are charged; the pending ones stop here.
-            for (k, d) in depth.iter().enumerate() {
-                let c = ld(&clocks[k]);
-                let charged = _mm256_blendv_ps(c, _mm256_sub_ps(c, *d), free);
-                // SAFETY: as above.
-                unsafe { _mm256_storeu_ps(clocks[k].as_mut_ptr(), charged) };
-            }
-            return Crossing {
-                segments,
-                pending,
-                active,
-            };
-        }
     }
 
     /// [`walk_free`](Self::walk_free) lane by lane, where AVX2 is missing.
@@ -377,9 +229,175 @@ impl DdaPacket {
     }
 }
 
+/// The AVX kernels of [`DdaPacket::step`] and [`DdaPacket::walk_free`] under the
+/// target features `$features`: compiled twice, for AVX2 and for AVX-512VL (the same
+/// 256-bit operations, with 32 vector registers to keep the walks' state in instead
+/// of 16), so each walk inlines its own step.
+macro_rules! packet_kernels {
+    ($step:ident, $walk:ident, $features:literal) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $features)]
+        #[inline]
+        fn $step(&mut self) -> PacketSegments {
+            use std::arch::x86_64::*;
+            // SAFETY (every unaligned load and store below): each array holds LANES = 8
+            // values of 4 bytes, one 256-bit register.
+            let ld = |a: &[f32; LANES]| unsafe { _mm256_loadu_ps(a.as_ptr()) };
+            let ldi = |a: &[i32; LANES]| unsafe { _mm256_loadu_si256(a.as_ptr().cast()) };
+            let st = |a: &mut [f32; LANES], v| unsafe { _mm256_storeu_ps(a.as_mut_ptr(), v) };
+            let sti =
+                |a: &mut [i32; LANES], v| unsafe { _mm256_storeu_si256(a.as_mut_ptr().cast(), v) };
+            let lt = |a, b| _mm256_cmp_ps::<_CMP_LT_OQ>(a, b);
+            let (tx, ty, tz) = (
+                ld(&self.t_next[0]),
+                ld(&self.t_next[1]),
+                ld(&self.t_next[2]),
+            );
+            let x_lt_y = lt(tx, ty);
+            let on_x = _mm256_and_ps(x_lt_y, lt(tx, tz));
+            let on_y = _mm256_andnot_ps(x_lt_y, lt(ty, tz));
+            let on_z = _mm256_andnot_ps(
+                _mm256_or_ps(on_x, on_y),
+                _mm256_castsi256_ps(_mm256_set1_epi32(-1)),
+            );
+            let tn = _mm256_blendv_ps(_mm256_blendv_ps(tz, ty, on_y), tx, on_x);
+            let (t0, t_end) = (ld(&self.t), ld(&self.t_end));
+            let t1 = _mm256_blendv_ps(t_end, tn, lt(tn, t_end));
+            let t1 = _mm256_blendv_ps(t0, t1, lt(t0, t1));
+            let alive = lt(t0, t_end);
+            let mut out = PacketSegments {
+                live: _mm256_movemask_ps(alive) as Mask,
+                ..PacketSegments::default()
+            };
+            let linear = ldi(&self.linear);
+            sti(bytemuck_u32(&mut out.cell), linear);
+            st(&mut out.t0, t0);
+            st(&mut out.t1, t1);
+            let mut stride = _mm256_setzero_si256();
+            let mut left = _mm256_setzero_si256();
+            for (a, on) in [on_x, on_y, on_z].into_iter().enumerate() {
+                let moved = _mm256_castps_si256(_mm256_and_ps(alive, on));
+                let old = ldi(&self.cell[a]);
+                let cell = _mm256_add_epi32(old, ldi(&self.step[a]));
+                sti(&mut self.cell[a], _mm256_blendv_epi8(old, cell, moved));
+                let old = ld(&self.face[a]);
+                let face = _mm256_add_ps(old, ld(&self.face_step[a]));
+                let next = _mm256_mul_ps(
+                    _mm256_sub_ps(face, ld(&self.origin[a])),
+                    ld(&self.inv_dir[a]),
+                );
+                let m = _mm256_castsi256_ps(moved);
+                st(&mut self.face[a], _mm256_blendv_ps(old, face, m));
+                let old = ld(&self.t_next[a]);
+                st(&mut self.t_next[a], _mm256_blendv_ps(old, next, m));
+                stride = _mm256_add_epi32(stride, _mm256_and_si256(moved, ldi(&self.stride[a])));
+                left = _mm256_or_si256(
+                    left,
+                    _mm256_and_si256(moved, _mm256_cmpeq_epi32(cell, ldi(&self.stop[a]))),
+                );
+            }
+            sti(&mut self.linear, _mm256_add_epi32(linear, stride));
+            st(&mut self.t, _mm256_blendv_ps(t0, t1, alive));
+            st(
+                &mut self.t_end,
+                _mm256_blendv_ps(t_end, t1, _mm256_castsi256_ps(left)),
+            );
+            out
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $features)]
+        #[inline]
+        fn $walk<const N: usize>(
+            &mut self,
+            values: &[f32],
+            scales: &[f32; LANES],
+            clocks: &mut [[f32; LANES]; N],
+            mut active: Mask,
+        ) -> Crossing {
+            use std::arch::x86_64::*;
+            // SAFETY: as in `step_avx2`.
+            let ld = |a: &[f32; LANES]| unsafe { _mm256_loadu_ps(a.as_ptr()) };
+            let scale = ld(scales);
+            if values.is_empty() {
+                return Crossing::default();
+            }
+            // Gather indices are i32: a grid too large for them walks lane by lane.
+            let Ok(last) = i32::try_from(values.len() - 1) else {
+                return self.walk_free_lanes::<N>(values, scales, clocks, active);
+            };
+            let last = _mm256_set1_epi32(last);
+            loop {
+                let segments = self.$step();
+                active &= segments.live;
+                if active == 0 {
+                    return Crossing {
+                        segments,
+                        pending: 0,
+                        active,
+                    };
+                }
+                // SAFETY: as above; `cells` holds 8 indices.
+                let cells = unsafe { _mm256_loadu_si256(segments.cell.as_ptr().cast()) };
+                let len = _mm256_sub_ps(ld(&segments.t1), ld(&segments.t0));
+                let on = lane_mask(active);
+                let mut free = on;
+                let mut depth = [_mm256_setzero_ps(); N];
+                for (k, d) in depth.iter_mut().enumerate() {
+                    let index = _mm256_add_epi32(
+                        _mm256_mullo_epi32(cells, _mm256_set1_epi32(N as i32)),
+                        _mm256_set1_epi32(k as i32),
+                    );
+                    // SAFETY: the index is clamped into `values` (a walk over this grid
+                    // never leaves it; the clamp keeps a broken promise from reading
+                    // outside), and inactive lanes read nothing.
+                    let m = unsafe {
+                        _mm256_mask_i32gather_ps::<4>(
+                            _mm256_setzero_ps(),
+                            values.as_ptr(),
+                            _mm256_min_epu32(index, last),
+                            on,
+                        )
+                    };
+                    *d = _mm256_mul_ps(len, _mm256_mul_ps(m, scale));
+                    free = _mm256_and_ps(free, _mm256_cmp_ps::<_CMP_GE_OQ>(ld(&clocks[k]), *d));
+                }
+                let pending = active & !(_mm256_movemask_ps(free) as Mask);
+                if pending == 0 {
+                    for (k, d) in depth.iter().enumerate() {
+                        let c = ld(&clocks[k]);
+                        let charged = _mm256_blendv_ps(c, _mm256_sub_ps(c, *d), free);
+                        // SAFETY: as above.
+                        unsafe { _mm256_storeu_ps(clocks[k].as_mut_ptr(), charged) };
+                    }
+                    continue;
+                }
+                // The lanes that are free are charged; the pending ones stop here.
+                for (k, d) in depth.iter().enumerate() {
+                    let c = ld(&clocks[k]);
+                    let charged = _mm256_blendv_ps(c, _mm256_sub_ps(c, *d), free);
+                    // SAFETY: as above.
+                    unsafe { _mm256_storeu_ps(clocks[k].as_mut_ptr(), charged) };
+                }
+                return Crossing {
+                    segments,
+                    pending,
+                    active,
+                };
+            }
+        }
+    };
+}
+
+impl DdaPacket {
+    packet_kernels!(step_avx2, walk_free_avx2, "avx2");
+    packet_kernels!(step_avx512, walk_free_avx512, "avx2,avx512f,avx512vl");
+}
+
 /// Lane mask bits as a vector mask (all ones in the lanes whose bit is set).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
+#[inline]
 fn lane_mask(m: Mask) -> std::arch::x86_64::__m256 {
     use std::arch::x86_64::*;
     let bits = _mm256_set_epi32(128, 64, 32, 16, 8, 4, 2, 1);
@@ -398,6 +416,7 @@ fn bytemuck_u32(a: &mut [u32; LANES]) -> &mut [i32; LANES] {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::MajorantGrid;
     use glam::{UVec3, Vec3};
     use proptest::prelude::*;
 
@@ -463,12 +482,31 @@ mod tests {
         }
     }
 
-    /// The AVX2 free walk and the lane-by-lane one stop at the same steps with the same
+    /// The AVX free walks and the lane-by-lane one stop at the same steps with the same
     /// lanes pending and active and the same clocks, bit for bit, over grids with empty
     /// cells, and a pending lane's segment is the scalar DDA's.
     #[test]
     fn free_walks_agree_lane_by_lane() {
+        type Kernel<const N: usize> =
+            fn(&mut DdaPacket, &[f32], &[f32; LANES], &mut [[f32; LANES]; N], Mask) -> Crossing;
         fn walks<const N: usize>(seed: u64) {
+            let mut kernels: Vec<Kernel<N>> = vec![DdaPacket::walk_free::<N>];
+            #[cfg(target_arch = "x86_64")]
+            {
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU has AVX2.
+                    kernels.push(|p, v, s, c, a| unsafe { p.walk_free_avx2::<N>(v, s, c, a) });
+                }
+                if std::arch::is_x86_feature_detected!("avx512vl") {
+                    // SAFETY: the CPU has AVX-512VL.
+                    kernels.push(|p, v, s, c, a| unsafe { p.walk_free_avx512::<N>(v, s, c, a) });
+                }
+            }
+            for kernel in kernels {
+                walks_by::<N>(seed, kernel);
+            }
+        }
+        fn walks_by<const N: usize>(seed: u64, kernel: Kernel<N>) {
             let mut r = mdwt_core::Rng::new(seed, N as u64);
             let cells = UVec3::new(7, 5, 6);
             let count = (cells.x * cells.y * cells.z) as usize * N;
@@ -496,7 +534,7 @@ mod tests {
                 let (mut ca, mut cb) = (clocks, clocks);
                 let (mut active_a, mut active_b) = (ALL, ALL);
                 for _ in 0..200 {
-                    let x = a.walk_free::<N>(&grid, &scale, &mut ca, active_a);
+                    let x = kernel(&mut a, grid.per_channel(), &scale, &mut ca, active_a);
                     let y = b.walk_free_lanes::<N>(grid.per_channel(), &scale, &mut cb, active_b);
                     assert_eq!((x.pending, x.active), (y.pending, y.active));
                     for i in (0..LANES).filter(|&i| x.active & (1 << i) != 0) {
