@@ -11,8 +11,8 @@ use crate::medium::{MAX_CHANNELS, MediumRay};
 use crate::settings::Blend;
 use crate::tracking::{Counters, Event, sample_t_maj, track_segment};
 use glam::Vec3;
+use mdwt_accel::DdaPacket;
 use mdwt_accel::dda::packet::{LANES, Mask};
-use mdwt_accel::{Dda, DdaPacket};
 use mdwt_core::Rng;
 
 /// A real collision.
@@ -226,7 +226,7 @@ pub(crate) fn one_dda_packet<const N: usize>(
     let mut scale = [0.0f32; LANES];
     let mut active: Mask = 0;
     let mut grid = None;
-    let mut ddas: [Dda; LANES] = std::array::from_fn(|_| Dda::ended());
+    let mut packet = DdaPacket::ended();
     for (i, ray) in rays.iter().enumerate() {
         let Some(ray) = ray.as_ref().filter(|r| r.num_channels() == N) else {
             continue;
@@ -238,13 +238,12 @@ pub(crate) fn one_dda_packet<const N: usize>(
         let (g, s) = kind.parts();
         grid = Some(g);
         active |= 1 << i;
-        ddas[i] = dda;
+        packet.set(i, &dda);
         scale[i] = s;
     }
     let Some(grid) = grid else {
         return hits;
     };
-    let mut packet = DdaPacket::new(&ddas);
     while active != 0 {
         let crossing = packet.walk_free::<N>(grid.per_channel(), &scale, &mut tau, active);
         active = crossing.active;

@@ -54,8 +54,17 @@ pub struct PacketSegments {
 impl DdaPacket {
     /// The packet of `lanes` (lane `i` continues `lanes[i]` from where it is).
     pub fn new(lanes: &[Dda; LANES]) -> Self {
+        let mut p = Self::ended();
+        for (l, d) in lanes.iter().enumerate() {
+            p.set(l, d);
+        }
+        p
+    }
+
+    /// A packet whose every lane has ended (see [`set`](Self::set)).
+    pub fn ended() -> Self {
         let (f, i) = ([[0.0; LANES]; 3], [[0; LANES]; 3]);
-        let mut p = Self {
+        Self {
             t_next: f,
             face: f,
             face_step: f,
@@ -66,26 +75,29 @@ impl DdaPacket {
             stop: i,
             stride: i,
             linear: [0; LANES],
+            // t = t_end: nothing left to walk.
             t: [0.0; LANES],
             t_end: [0.0; LANES],
-        };
-        for (l, d) in lanes.iter().enumerate() {
-            for a in 0..3 {
-                p.t_next[a][l] = d.t_next[a];
-                p.face[a][l] = d.face[a];
-                p.face_step[a][l] = d.face_step[a];
-                p.origin[a][l] = d.origin[a];
-                p.inv_dir[a][l] = d.inv_dir[a];
-                p.cell[a][l] = d.cell[a];
-                p.step[a][l] = d.step[a];
-                p.stop[a][l] = d.stop[a];
-                p.stride[a][l] = d.stride[a];
-            }
-            p.linear[l] = d.linear;
-            p.t[l] = d.t;
-            p.t_end[l] = d.t_end;
         }
-        p
+    }
+
+    /// Makes lane `l` (below [`LANES`]) continue the walk `d` from where it is.
+    #[inline]
+    pub fn set(&mut self, l: usize, d: &Dda) {
+        for a in 0..3 {
+            self.t_next[a][l] = d.t_next[a];
+            self.face[a][l] = d.face[a];
+            self.face_step[a][l] = d.face_step[a];
+            self.origin[a][l] = d.origin[a];
+            self.inv_dir[a][l] = d.inv_dir[a];
+            self.cell[a][l] = d.cell[a];
+            self.step[a][l] = d.step[a];
+            self.stop[a][l] = d.stop[a];
+            self.stride[a][l] = d.stride[a];
+        }
+        self.linear[l] = d.linear;
+        self.t[l] = d.t;
+        self.t_end[l] = d.t_end;
     }
 
     /// Steps every lane once, as [`Dda::next`] does; a lane whose walk has ended
