@@ -115,14 +115,44 @@ pub fn vec<T: Clone>(
     value: T,
 ) -> Result<Vec<T>, OutOfMemory> {
     let (bytes, mut name) = checked(what, len, std::mem::size_of::<T>() as u64)?;
-    let mut v = Vec::new();
+    let mut v = Vec::<T>::new();
     v.try_reserve_exact(len as usize).map_err(|_| OutOfMemory {
         what: name(),
         needed: bytes,
         available: None,
     })?;
+    advise_huge_pages(v.as_ptr().cast(), bytes);
     v.resize(len as usize, value);
     Ok(v)
+}
+
+/// Buffers from this size on ask for transparent huge pages.
+const HUGE: u64 = 4 << 20;
+
+/// Asks Linux to back the fresh (not yet touched) allocation at `ptr` of `bytes` with
+/// transparent huge pages (`madvise(MADV_HUGEPAGE)`, for systems whose THP mode is
+/// `madvise`, the usual default): a render walks its grids and writes its sums all
+/// over them, and with 2 MiB pages it takes 512 times fewer page faults and TLB
+/// misses, and the process frees them faster at exit (the Mitsuba workload, 512²:
+/// BENCHMARKS.md). Only whole pages inside the allocation are advised; a refusal
+/// changes nothing, so it is ignored. Elsewhere, nothing.
+fn advise_huge_pages(ptr: *const u8, bytes: u64) {
+    #[cfg(target_os = "linux")]
+    if bytes >= HUGE {
+        const PAGE: usize = 4096;
+        let start = (ptr as usize).next_multiple_of(PAGE);
+        let end = (ptr as usize).saturating_add(bytes as usize) & !(PAGE - 1);
+        if end > start {
+            // SAFETY: `[start, end)` lies inside one live allocation of ours and is
+            // page aligned; MADV_HUGEPAGE changes how its pages are backed, never
+            // their contents.
+            unsafe {
+                libc::madvise(start as *mut libc::c_void, end - start, libc::MADV_HUGEPAGE);
+            }
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = (ptr, bytes);
 }
 
 /// A vector of `len` zeros, checked with [`check`] and allocated fallibly with
@@ -153,6 +183,7 @@ pub fn zeroed<T: bytemuck::Zeroable>(
     if ptr.is_null() {
         return Err(refuse(name()));
     }
+    advise_huge_pages(ptr.cast(), bytes);
     // SAFETY: `ptr` was allocated by the global allocator with the layout of `len`
     // values of `T` (what a `Vec<T>` of capacity `len` holds), and all of its `len`
     // values are initialised: all-zero bytes are a valid `T` (`Zeroable`).
