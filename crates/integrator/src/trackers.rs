@@ -210,12 +210,13 @@ fn one_dda_n<const N: usize>(
     None
 }
 
-/// [`one_dda_n`] for [`LANES`] rays of one medium at once, lane `i` walking `rays[i]`
-/// (none: no walk, no hit) with `rngs[i]`: the DDA steps and the free crossings of all lanes go
-/// together, branch-free (see [`DdaPacket`]), and a lane whose clocks run out in a
-/// segment is tracked there alone, as the scalar tracker would. Every lane draws the
-/// same random numbers, makes the same decisions and returns the same hit as
-/// `one_dda_n` on its ray; the counters are the sum over the lanes.
+/// [`one_dda_n`] for [`LANES`] rays of one medium of `N` channels at once, lane `i`
+/// walking `rays[i]` (none: no walk, no hit) with `rngs[i]`: the DDA steps and the free
+/// crossings of all lanes go together, branch-free (see [`DdaPacket`]), and a lane
+/// whose clocks run out in a segment is tracked there alone, as the scalar tracker
+/// would. Every lane draws the same random numbers, makes the same decisions and
+/// returns the same hit as `one_dda_n` on its ray; the counters are the sum over the
+/// lanes. (A ray of another channel count, which no caller passes, is left out.)
 pub(crate) fn one_dda_packet<const N: usize>(
     rays: &[Option<MediumRay<'_>>; LANES],
     rngs: &mut [Rng; LANES],
