@@ -488,30 +488,36 @@ mod tests {
         }
     }
 
+    /// A 21×17×13 volume of `channels` uint8 channels, a third of the voxels 0 and the
+    /// rest random (stream `stream`), with a ramp TF for each: empty and dense cells
+    /// side by side.
+    fn sparse_u8_volume(channels: usize, stream: u64) -> (Arc<Volume>, Vec<TransferFunction>) {
+        let d = UVec3::new(21, 17, 13);
+        let n = (d.x * d.y * d.z) as usize;
+        let mut rng = Rng::new(channels as u64, stream);
+        let chans = (0..channels)
+            .map(|_| {
+                let v: Vec<u8> = (0..n)
+                    .map(|_| {
+                        let x = rng.next_u32();
+                        if x % 3 == 0 { 0 } else { x as u8 }
+                    })
+                    .collect();
+                Arc::new(Channel::new("c", d, VoxelData::U8(v.into())).unwrap())
+            })
+            .collect();
+        let volume = Arc::new(Volume::new(d, glam::Vec3::ONE, chans).unwrap());
+        let tf = TransferFunction::new(vec![[0.0, 1.0, 0.5, 0.2]], vec![[0.0, 0.0], [1.0, 0.3]])
+            .with_domain(0.0, 255.0);
+        (volume, vec![tf; channels])
+    }
+
     /// The compile-time channel counts give exactly the general 1-DDA's walk: the same
     /// hits, the same random numbers left, the same counts.
     #[test]
     fn one_dda_for_n_channels_is_the_general_one_dda() {
         for channels in 1..=4usize {
-            let d = UVec3::new(21, 17, 13);
-            let n = (d.x * d.y * d.z) as usize;
-            let mut rng = Rng::new(channels as u64, 1);
-            let chans = (0..channels)
-                .map(|_| {
-                    let v: Vec<u8> = (0..n)
-                        .map(|_| {
-                            let x = rng.next_u32();
-                            if x % 3 == 0 { 0 } else { x as u8 }
-                        })
-                        .collect();
-                    Arc::new(Channel::new("c", d, VoxelData::U8(v.into())).unwrap())
-                })
-                .collect();
-            let volume = Arc::new(Volume::new(d, glam::Vec3::ONE, chans).unwrap());
-            let tf =
-                TransferFunction::new(vec![[0.0, 1.0, 0.5, 0.2]], vec![[0.0, 0.0], [1.0, 0.3]])
-                    .with_domain(0.0, 255.0);
-            let tfs = vec![tf; channels];
+            let (volume, tfs) = sparse_u8_volume(channels, 1);
             let medium = VolumeMedium::new(volume, Affine3A::IDENTITY, &tfs, 1.0, 4).unwrap();
             for i in 0..400u64 {
                 let mut r = Rng::new(99, i);
@@ -586,25 +592,7 @@ mod tests {
             assert!(found > 50, "{N} channels: {found} hits");
         }
         for channels in 1..=4usize {
-            let d = UVec3::new(21, 17, 13);
-            let n = (d.x * d.y * d.z) as usize;
-            let mut rng = Rng::new(channels as u64, 2);
-            let chans = (0..channels)
-                .map(|_| {
-                    let v: Vec<u8> = (0..n)
-                        .map(|_| {
-                            let x = rng.next_u32();
-                            if x % 3 == 0 { 0 } else { x as u8 }
-                        })
-                        .collect();
-                    Arc::new(Channel::new("c", d, VoxelData::U8(v.into())).unwrap())
-                })
-                .collect();
-            let volume = Arc::new(Volume::new(d, glam::Vec3::ONE, chans).unwrap());
-            let tf =
-                TransferFunction::new(vec![[0.0, 1.0, 0.5, 0.2]], vec![[0.0, 0.0], [1.0, 0.3]])
-                    .with_domain(0.0, 255.0);
-            let tfs = vec![tf; channels];
+            let (volume, tfs) = sparse_u8_volume(channels, 2);
             let placements = [
                 Affine3A::IDENTITY,
                 Affine3A::from_scale(Vec3::new(1.1, 0.8, 1.3)),
