@@ -6,6 +6,12 @@
 //! chosen one by selects: more arithmetic, no branch, and one instruction for all
 //! lanes. Each lane does exactly the scalar step's arithmetic, so lane `i` yields
 //! bit for bit the segments `Dda` `i` would (tested below).
+//!
+//! [`DdaPacket::walk_free`] goes further: it keeps stepping, charging each lane's
+//! exponential clocks the optical depth of the cells it crosses, until some lane's
+//! clock runs out in its cell, so a tracker leaves the vector loop only where a
+//! tentative collision lies. The kernels are chosen at run time: AVX-512VL (the
+//! 256-bit operations with 32 registers), AVX2, else a lane-by-lane loop.
 
 use super::Dda;
 #[cfg(doc)]
