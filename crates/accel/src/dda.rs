@@ -271,30 +271,39 @@ mod tests {
         assert_eq!(segs[2].t1, 4.0);
     }
 
-    /// Directions with denormal or zero components (infinite reciprocals, and NaN
-    /// crossings where a face passes through the origin), origins on faces and rays
-    /// through edges and corners: every walk ends, within one step per cell crossed on
-    /// each axis, and tiles its interval.
-    #[test]
-    fn degenerate_rays_end_and_tile_their_interval() {
+    /// The grid of the degenerate rays below (and of the packet's tests).
+    pub(super) const DEGENERATE_CELLS: UVec3 = UVec3::new(4, 3, 5);
+
+    /// Directions with denormal or zero components: infinite reciprocals, and NaN
+    /// crossings where a face passes through the origin.
+    pub(super) const DEGENERATE_DIRS: [Vec3; 6] = {
         let tiny = f32::from_bits(1);
-        let cells = UVec3::new(4, 3, 5);
-        let dirs = [
+        [
             Vec3::new(1.0, tiny, 0.0),
             Vec3::new(-1.0, -tiny, tiny),
             Vec3::new(tiny, tiny, 1.0),
             Vec3::new(1.0, 1.0, 1.0),
             Vec3::new(-1.0, 1.0, 0.0),
             Vec3::new(0.0, 0.0, -1.0),
-        ];
-        let origins = [
-            Vec3::new(2.0, 2.0, 2.0),
-            Vec3::new(0.0, 0.0, 0.0),
-            Vec3::new(4.0, 3.0, 5.0),
-            Vec3::new(1.0, 1.5, 2.0),
-        ];
-        for d in dirs {
-            for o in origins {
+        ]
+    };
+
+    /// Origins inside, at corners and on faces of [`DEGENERATE_CELLS`].
+    pub(super) const DEGENERATE_ORIGINS: [Vec3; 4] = [
+        Vec3::new(2.0, 2.0, 2.0),
+        Vec3::new(0.0, 0.0, 0.0),
+        Vec3::new(4.0, 3.0, 5.0),
+        Vec3::new(1.0, 1.5, 2.0),
+    ];
+
+    /// Degenerate directions, origins on faces and rays through edges and corners:
+    /// every walk ends, within one step per cell crossed on each axis, and tiles its
+    /// interval.
+    #[test]
+    fn degenerate_rays_end_and_tile_their_interval() {
+        let cells = DEGENERATE_CELLS;
+        for d in DEGENERATE_DIRS {
+            for o in DEGENERATE_ORIGINS {
                 let bx = mdwt_core::Aabb::new(Vec3::ZERO, cells.as_vec3());
                 let ray = mdwt_core::Ray::new(o, d);
                 // A grazing ray can get an unbounded slab interval: walk a bounded one.

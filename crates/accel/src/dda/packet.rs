@@ -475,28 +475,17 @@ mod tests {
         Dda::new(o, d, t0, t1, cells, m)
     }
 
+    /// The scalar DDA's degenerate rays, two ordinary directions filling the packet.
     #[test]
     fn degenerate_lanes_match_their_scalar_walks() {
-        let tiny = f32::from_bits(1);
-        let cells = UVec3::new(4, 3, 5);
-        let dirs = [
-            Vec3::new(1.0, tiny, 0.0),
-            Vec3::new(-1.0, -tiny, tiny),
-            Vec3::new(tiny, tiny, 1.0),
-            Vec3::new(1.0, 1.0, 1.0),
-            Vec3::new(-1.0, 1.0, 0.0),
-            Vec3::new(0.0, 0.0, -1.0),
-            Vec3::new(0.3, -0.2, 0.9),
-            Vec3::X,
-        ];
-        let origins = [
-            Vec3::new(2.0, 2.0, 2.0),
-            Vec3::ZERO,
-            Vec3::new(4.0, 3.0, 5.0),
-            Vec3::new(1.0, 1.5, 2.0),
-        ];
-        for o in origins {
-            same_as_scalar(std::array::from_fn(|i| dda(o, dirs[i], cells, 1.0)));
+        use crate::dda::tests::{DEGENERATE_CELLS, DEGENERATE_DIRS, DEGENERATE_ORIGINS};
+        let mut dirs = [Vec3::new(0.3, -0.2, 0.9); LANES];
+        dirs[..DEGENERATE_DIRS.len()].copy_from_slice(&DEGENERATE_DIRS);
+        dirs[LANES - 1] = Vec3::X;
+        for o in DEGENERATE_ORIGINS {
+            same_as_scalar(std::array::from_fn(|i| {
+                dda(o, dirs[i], DEGENERATE_CELLS, 1.0)
+            }));
         }
     }
 

@@ -20,14 +20,7 @@ impl Renderer {
     #[inline]
     pub(super) fn sample(&self, px: u32, py: u32, s: u32, counters: &mut Counters) -> SampleResult {
         let before = counters.density_samples;
-        let pixel = py as u64 * self.settings.width as u64 + px as u64;
-        let mut rng = Rng::for_sample(self.settings.seed, pixel, s as u64);
-        let (jx, jy) = if self.settings.jitter {
-            (rng.next_f32(), rng.next_f32())
-        } else {
-            (0.5, 0.5)
-        };
-        let ray = self.rays.ray(px as f32 + jx, py as f32 + jy);
+        let (mut rng, ray) = self.camera_sample(px, py, s);
         let (rgba, hit, depth) = match self.settings.method.technique() {
             Technique::Track(tracker) => self.tracked(tracker, &ray, &mut rng, counters),
             Technique::March => self.marched(&ray, &mut rng, counters),
@@ -38,6 +31,21 @@ impl Renderer {
             depth,
             density_samples: counters.density_samples - before,
         }
+    }
+
+    /// The random numbers of sample `s` of pixel `(px, py)`, the jitter drawn, and its
+    /// camera ray: where every sample starts.
+    #[inline(always)]
+    fn camera_sample(&self, px: u32, py: u32, s: u32) -> (Rng, Ray) {
+        let pixel = py as u64 * self.settings.width as u64 + px as u64;
+        let mut rng = Rng::for_sample(self.settings.seed, pixel, s as u64);
+        let (jx, jy) = if self.settings.jitter {
+            (rng.next_f32(), rng.next_f32())
+        } else {
+            (0.5, 0.5)
+        };
+        let ray = self.rays.ray(px as f32 + jx, py as f32 + jy);
+        (rng, ray)
     }
 
     /// Transmittance along a shadow ray by the configured estimator through every
@@ -116,18 +124,12 @@ impl Renderer {
         s: &[u32; LANES],
         counters: &mut Counters,
     ) -> [SampleResult; LANES] {
-        let pixel = py as u64 * self.settings.width as u64 + px as u64;
-        let mut rngs: [Rng; LANES] =
-            std::array::from_fn(|l| Rng::for_sample(self.settings.seed, pixel, s[l] as u64));
         let mut rays = [Ray::new(Vec3::ZERO, Vec3::X); LANES];
-        for (ray, rng) in rays.iter_mut().zip(&mut rngs) {
-            let (jx, jy) = if self.settings.jitter {
-                (rng.next_f32(), rng.next_f32())
-            } else {
-                (0.5, 0.5)
-            };
-            *ray = self.rays.ray(px as f32 + jx, py as f32 + jy);
-        }
+        let mut rngs: [Rng; LANES] = std::array::from_fn(|l| {
+            let (rng, ray) = self.camera_sample(px, py, s[l]);
+            rays[l] = ray;
+            rng
+        });
         // As `World::first_collision` of one instance and no surface.
         let medium = &self.world.media[0];
         let mut walks = [None; LANES];
