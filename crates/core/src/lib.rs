@@ -30,7 +30,7 @@ pub use mesh::{Material, Mesh, Texture};
 pub use rng::Rng;
 pub use scene::{Scene, VolumeInstance};
 pub use tf::{BakedTf, Shading, TfError, TransferFunction};
-pub use volume::{Channel, ScalarType, ValueRange, Volume, VolumeError, VoxelData};
+pub use volume::{Channel, ScalarType, Stencil, ValueRange, Volume, VolumeError, VoxelData};
 
 /// Re-export of the math crate, so hosts use the same `glam` version as mdwt.
 pub use glam;

@@ -401,7 +401,20 @@ impl Channel {
     /// result non-finite, which transfer functions map to no medium.
     #[inline]
     pub fn sample(&self, q: Vec3) -> f32 {
-        with_voxel_slice!(&self.data, v => trilinear(v, self.dims, q))
+        self.sample_stencil(&Stencil::new(self.dims, q))
+    }
+
+    /// [`Channel::sample`] at the point `stencil` was made for, with the index
+    /// arithmetic already done: the channels of a volume share their grid, so a
+    /// point's stencil serves every channel sampled there.
+    ///
+    /// # Panics
+    ///
+    /// When `stencil` was made for a grid larger than this channel's (never for a
+    /// stencil of [`Volume::stencil`] on the channel's own volume).
+    #[inline]
+    pub fn sample_stencil(&self, stencil: &Stencil) -> f32 {
+        with_voxel_slice!(&self.data, v => stencil.interpolate(v))
     }
 
     /// Asks the CPU to start loading the cache lines that [`Channel::sample`] at `q`
@@ -410,35 +423,92 @@ impl Channel {
     /// overlap instead of following each other; it changes no result.
     #[inline(always)]
     pub fn prefetch(&self, q: Vec3) {
-        with_voxel_slice!(&self.data, v => prefetch_stencil(v, self.dims, q))
+        self.prefetch_stencil(&Stencil::new(self.dims, q))
+    }
+
+    /// [`Channel::prefetch`] at the point `stencil` was made for.
+    #[inline(always)]
+    pub fn prefetch_stencil(&self, stencil: &Stencil) {
+        with_voxel_slice!(&self.data, v => stencil.prefetch(v))
     }
 }
 
-/// The four rows (`y`, `y + 1` at `z` and `z + 1`) of the stencil of [`trilinear`] at
-/// `q`, prefetched. A row's two voxels almost always share a cache line.
-#[inline(always)]
-fn prefetch_stencil<T: Voxel>(v: &[T], dims: UVec3, q: Vec3) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+/// The voxels and weights of the trilinear interpolation at one point of a grid: the
+/// stencil's first voxel, the offsets to its neighbours along `x`, `y` and `z` (0 at
+/// the far edge, which clamps) and the fractional position inside it. Made once per
+/// point by [`Volume::stencil`] (or [`Stencil::new`]), it samples any channel of that
+/// grid ([`Channel::sample_stencil`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Stencil {
+    base: usize,
+    dx: usize,
+    dy: usize,
+    dz: usize,
+    w: Vec3,
+}
+
+impl Stencil {
+    /// The stencil at `q` (in voxel units, as [`Channel::sample`]) on a `dims` grid.
+    #[inline(always)]
+    pub fn new(dims: UVec3, q: Vec3) -> Self {
         let max = (dims - 1).as_vec3();
         // The clamp also maps NaN to 0, so every index is inside the grid.
-        let i0 = (q - 0.5).clamp(Vec3::ZERO, max).as_uvec3().min(dims - 1);
+        let u = (q - 0.5).clamp(Vec3::ZERO, max);
+        // `u ≥ 0`, so truncation is floor: no library call on targets without SSE4.1.
+        let i0 = u.as_uvec3().min(dims - 1);
         let (nx, nxy) = (dims.x as usize, dims.x as usize * dims.y as usize);
-        let base = i0.x as usize + i0.y as usize * nx + i0.z as usize * nxy;
-        let dy = if i0.y + 1 < dims.y { nx } else { 0 };
-        let dz = if i0.z + 1 < dims.z { nxy } else { 0 };
-        let p = v.as_ptr();
-        for i in [base, base + dy, base + dz, base + dy + dz] {
-            // SAFETY: a prefetch is a hint that never faults nor reads into the
-            // program; the address is in `v` (every index is at most the stencil's
-            // last voxel, which `trilinear` shows is in bounds) and `wrapping_add`
-            // keeps even a wrong one from being undefined behaviour.
-            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(i).cast::<i8>()) };
+        Self {
+            base: i0.x as usize + i0.y as usize * nx + i0.z as usize * nxy,
+            dx: (i0.x + 1 < dims.x) as usize,
+            dy: if i0.y + 1 < dims.y { nx } else { 0 },
+            dz: if i0.z + 1 < dims.z { nxy } else { 0 },
+            w: u - i0.as_vec3(),
         }
     }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = (v, dims, q);
+
+    /// The trilinear interpolation of `v` over the stencil.
+    #[inline(always)]
+    fn interpolate<T: Voxel>(&self, v: &[T]) -> f32 {
+        let Self {
+            base,
+            dx,
+            dy,
+            dz,
+            w,
+        } = *self;
+        // One bounds check for the stencil's last voxel instead of eight; for a
+        // stencil of the channel's own grid `i0 < dims` and `v.len() = X·Y·Z`
+        // (checked when the channel is made) keep it from failing.
+        let last = base + dx + dy + dz;
+        assert!(last < v.len(), "stencil outside the channel");
+        // SAFETY: every index below is at most `last`, which is in bounds.
+        let f = |i: usize| unsafe { v.get_unchecked(i) }.to_f32();
+        let c00 = lerp(f(base), f(base + dx), w.x);
+        let c10 = lerp(f(base + dy), f(base + dy + dx), w.x);
+        let c01 = lerp(f(base + dz), f(base + dz + dx), w.x);
+        let c11 = lerp(f(base + dz + dy), f(last), w.x);
+        lerp(lerp(c00, c10, w.y), lerp(c01, c11, w.y), w.z)
+    }
+
+    /// The four rows (`y`, `y + 1` at `z` and `z + 1`) of the stencil in `v`,
+    /// prefetched. A row's two voxels almost always share a cache line.
+    #[inline(always)]
+    fn prefetch<T: Voxel>(&self, v: &[T]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+            let p = v.as_ptr();
+            let (base, dy, dz) = (self.base, self.dy, self.dz);
+            for i in [base, base + dy, base + dz, base + dy + dz] {
+                // SAFETY: a prefetch is a hint that never faults nor reads into the
+                // program, and `wrapping_add` keeps even an address outside `v` (a
+                // stencil of another grid) from being undefined behaviour.
+                unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(i).cast::<i8>()) };
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = v;
+    }
 }
 
 /// The finite range and non-finite count of `v`, in parallel over rayon's threads for
@@ -559,32 +629,6 @@ fn lerp(a: f32, b: f32, w: f32) -> f32 {
     a + w * (b - a)
 }
 
-#[inline(always)]
-fn trilinear<T: Voxel>(v: &[T], dims: UVec3, q: Vec3) -> f32 {
-    let max = (dims - 1).as_vec3();
-    let u = (q - 0.5).clamp(Vec3::ZERO, max);
-    // `u ≥ 0`, so truncation is floor: no library call on targets without SSE4.1.
-    let i0 = u.as_uvec3().min(dims - 1);
-    let w = u - i0.as_vec3();
-    let (nx, nxy) = (dims.x as usize, dims.x as usize * dims.y as usize);
-    // The stencil as a base index and three offsets (0 at the far edge, which clamps).
-    let base = i0.x as usize + i0.y as usize * nx + i0.z as usize * nxy;
-    let dx = (i0.x + 1 < dims.x) as usize;
-    let dy = if i0.y + 1 < dims.y { nx } else { 0 };
-    let dz = if i0.z + 1 < dims.z { nxy } else { 0 };
-    // One bounds check for the stencil's last voxel instead of eight; `i0 < dims` and
-    // `v.len() = X·Y·Z` (checked when the channel is made) keep it from failing.
-    let last = base + dx + dy + dz;
-    assert!(last < v.len(), "stencil outside the channel");
-    // SAFETY: every index below is at most `last`, which is in bounds.
-    let f = |i: usize| unsafe { v.get_unchecked(i) }.to_f32();
-    let c00 = lerp(f(base), f(base + dx), w.x);
-    let c10 = lerp(f(base + dy), f(base + dy + dx), w.x);
-    let c01 = lerp(f(base + dz), f(base + dz + dx), w.x);
-    let c11 = lerp(f(base + dz + dy), f(last), w.x);
-    lerp(lerp(c00, c10, w.y), lerp(c01, c11, w.y), w.z)
-}
-
 /// A structured grid of `X × Y × Z` voxels with one or more channels.
 #[derive(Clone, Debug)]
 pub struct Volume {
@@ -631,6 +675,13 @@ impl Volume {
     /// Voxel spacing.
     pub fn spacing(&self) -> Vec3 {
         self.spacing
+    }
+
+    /// The stencil of the point `q` (in voxel units) on the volume's grid, which
+    /// samples every channel there ([`Channel::sample_stencil`]).
+    #[inline(always)]
+    pub fn stencil(&self, q: Vec3) -> Stencil {
+        Stencil::new(self.dims, q)
     }
 
     /// The channels.
@@ -761,6 +812,38 @@ mod tests {
             c.prefetch(q);
         }
         assert_eq!(c.sample(Vec3::new(0.3, 0.9, 1.0)), 50.0);
+    }
+
+    /// A volume's stencil samples each of its channels, whatever their voxel type, to
+    /// what the channel's own `sample` gives, edges and absurd points included.
+    #[test]
+    fn one_stencil_samples_every_channel_of_its_volume() {
+        let d = UVec3::new(3, 2, 2);
+        let f: Vec<f32> = (0..12).map(|n| (n * n) as f32 * 0.5 - 7.0).collect();
+        let u: Vec<u16> = (0..12).map(|n| 1000 - 37 * n).collect();
+        let c = |data: VoxelData| Arc::new(Channel::new("c", d, data).unwrap());
+        let volume = Volume::new(d, Vec3::ONE, vec![c(f.into()), c(u.into())]).unwrap();
+        for q in [
+            Vec3::new(0.5, 0.5, 0.5),
+            Vec3::new(1.7, 1.2, 0.9),
+            Vec3::new(3.0, 2.0, 2.0),
+            Vec3::new(-4.0, 9.0, 0.6),
+            Vec3::splat(f32::NAN),
+        ] {
+            let stencil = volume.stencil(q);
+            for channel in volume.channels() {
+                assert_eq!(channel.sample_stencil(&stencil), channel.sample(q), "{q}");
+                channel.prefetch_stencil(&stencil);
+            }
+        }
+    }
+
+    /// A stencil of a larger grid on a smaller channel stops at its bounds check.
+    #[test]
+    #[should_panic(expected = "stencil outside the channel")]
+    fn a_stencil_of_a_larger_grid_is_refused() {
+        let small = Channel::new("x", UVec3::splat(2), VoxelData::from(vec![0u8; 8])).unwrap();
+        small.sample_stencil(&Stencil::new(UVec3::splat(4), Vec3::splat(3.9)));
     }
 
     #[test]

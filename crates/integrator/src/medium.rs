@@ -44,7 +44,7 @@ use crate::tracking::Counters;
 use glam::{Affine3A, Mat3A, Vec3};
 use mdwt_accel::{Dda, FineMajorants, MacrocellGrid, MajorantGrid};
 use mdwt_core::volume::ValueRange;
-use mdwt_core::{Aabb, BakedTf, Ray, Shading, TransferFunction, Volume};
+use mdwt_core::{Aabb, BakedTf, Ray, Shading, Stencil, TransferFunction, Volume};
 use std::sync::Arc;
 
 /// The most channels one instance may have: trackers keep one clock per channel on
@@ -614,9 +614,9 @@ impl VolumeMedium {
             Blend::Density => self.majorants.sum(cell),
             Blend::Max | Blend::Mix => self.majorants.max(cell),
         };
-        (majorant > 0.0).then_some(MediumPoint {
+        (majorant > 0.0).then(|| MediumPoint {
             medium: self,
-            q,
+            stencil: self.volume.stencil(q),
             scale,
         })
     }
@@ -634,15 +634,35 @@ impl VolumeMedium {
         self.tfs[n].color(self.volume.channels()[n].sample(q))
     }
 
+    /// Extinction of channel `n` at the point of `stencil` (one stencil serves all
+    /// the channels evaluated at a point).
+    #[inline(always)]
+    fn sigma_of(&self, n: usize, stencil: &Stencil) -> f32 {
+        self.tfs[n].sigma(self.volume.channels()[n].sample_stencil(stencil))
+    }
+
+    /// Colour of channel `n` at the point of `stencil`.
+    #[inline]
+    fn color_of(&self, n: usize, stencil: &Stencil) -> Vec3 {
+        self.tfs[n].color(self.volume.channels()[n].sample_stencil(stencil))
+    }
+
     /// Blended extinction of every channel at grid point `q`, per unit of the volume's
     /// own frame.
     #[inline(always)]
     fn blended_sigma_at(&self, blend: Blend, q: Vec3, counters: &mut Counters) -> f32 {
+        self.blended_sigma_of(blend, &self.volume.stencil(q), counters)
+    }
+
+    /// [`VolumeMedium::blended_sigma_at`] at the point of `stencil`.
+    #[inline(always)]
+    fn blended_sigma_of(&self, blend: Blend, stencil: &Stencil, counters: &mut Counters) -> f32 {
         let n = self.num_channels();
         counters.density_samples += n as u64;
+        let sigma = (0..n).map(|k| self.sigma_of(k, stencil));
         match blend {
-            Blend::Density => (0..n).map(|k| self.sigma_at(k, q)).sum(),
-            Blend::Max | Blend::Mix => (0..n).map(|k| self.sigma_at(k, q)).fold(0.0, f32::max),
+            Blend::Density => sigma.sum(),
+            Blend::Max | Blend::Mix => sigma.fold(0.0, f32::max),
         }
     }
 
@@ -940,9 +960,9 @@ impl<'a> MediumRay<'a> {
     #[inline(always)]
     pub fn prefetch_all(&self, t: f32) {
         if self.medium.prefetch {
-            let q = self.grid.at(t);
+            let stencil = self.medium.volume.stencil(self.grid.at(t));
             for c in self.medium.volume.channels() {
-                c.prefetch(q);
+                c.prefetch_stencil(&stencil);
             }
         }
     }
@@ -986,11 +1006,12 @@ impl<'a> MediumRay<'a> {
             return self.medium.blended_sigma_at(blend, q, counters) * self.scale;
         };
         let (cell, fine) = (f.cell_at(q), f.majorants());
+        let stencil = self.medium.volume.stencil(q);
         let (mut sum, mut max) = (0.0f32, 0.0f32);
         for k in 0..self.num_channels() {
             if fine.channel(cell, k) > 0.0 {
                 counters.density_samples += 1;
-                let s = self.medium.sigma_at(k, q);
+                let s = self.medium.sigma_of(k, &stencil);
                 sum += s;
                 max = max.max(s);
             }
@@ -1013,7 +1034,7 @@ impl<'a> MediumRay<'a> {
     pub fn at(&self, t: f32) -> MediumPoint<'a> {
         MediumPoint {
             medium: self.medium,
-            q: self.grid.at(t),
+            stencil: self.medium.volume.stencil(self.grid.at(t)),
             scale: self.scale,
         }
     }
@@ -1030,7 +1051,8 @@ impl<'a> MediumRay<'a> {
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct MediumPoint<'a> {
     medium: &'a VolumeMedium,
-    q: Vec3,
+    /// Where every channel is sampled (the point's index arithmetic, done once).
+    stencil: Stencil,
     scale: f32,
 }
 
@@ -1044,19 +1066,19 @@ impl MediumPoint<'_> {
     /// Extinction of channel `n`.
     #[inline(always)]
     pub fn sigma(&self, n: usize) -> f32 {
-        self.medium.sigma_at(n, self.q) * self.scale
+        self.medium.sigma_of(n, &self.stencil) * self.scale
     }
 
     /// Colour of channel `n`.
     #[inline]
     pub fn color(&self, n: usize) -> Vec3 {
-        self.medium.color_at(n, self.q)
+        self.medium.color_of(n, &self.stencil)
     }
 
     /// Blended extinction of every channel (counted as `N` density samples).
     #[inline(always)]
     pub fn blended_sigma(&self, blend: Blend, counters: &mut Counters) -> f32 {
-        self.medium.blended_sigma_at(blend, self.q, counters) * self.scale
+        self.medium.blended_sigma_of(blend, &self.stencil, counters) * self.scale
     }
 }
 
