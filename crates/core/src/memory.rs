@@ -17,7 +17,7 @@
 use std::fmt;
 
 /// Requests below this are not compared with the system's figure (querying it costs a
-/// system call or a file read); they are still reserved fallibly by [`vec`].
+/// system call or a file read); they are still reserved fallibly by [`vec()`].
 const SMALL: u64 = 64 << 20;
 
 /// A request for more memory than the machine can give.

@@ -10,12 +10,14 @@
 //! - *which majorants hold where*: an iterator of [`MajorantSegment`]s `(t0, t1,
 //!   majorant)` in ray order, for the kind of majorant a method needs
 //!   ([`MediumRay::segments`] with [`MediumRay::per_channel`], [`MediumRay::one_channel`],
-//!   [`MediumRay::summed`], [`MediumRay::maxed`] or [`MediumRay::blend_of`]);
+//!   [`MediumRay::summed`], [`MediumRay::maxed`], [`MediumRay::blend_of`] or
+//!   [`MediumRay::blend_in_cell`], whose segments carry their macrocell);
 //! - *what the medium is at `t`*: [`MediumRay::sigma_exceeds`] (a collision test),
 //!   [`MediumRay::color`],
 //!   [`MediumRay::at`] for several channels at one point, and the blended extinction
 //!   of every channel ([`MediumRay::blended_sigma_exceeds`],
-//!   [`MediumRay::blended_sigma_unless_empty`]).
+//!   [`MediumRay::blended_sigma_in`], which fetches only the channels whose fine or
+//!   macrocell majorant is not 0 at the point).
 //!
 //! How the segments are generated is private to this module, so a hierarchical or
 //! empty-space-skipping traversal can replace it without a tracker changing. Today it
@@ -40,7 +42,7 @@
 
 use crate::error::MediumError;
 use crate::settings::Blend;
-use crate::tracking::Counters;
+use crate::tracking::{Counters, SegmentMajorant};
 use glam::{Affine3A, Mat3A, Vec3};
 use mdwt_accel::{Dda, FineMajorants, MacrocellGrid, MajorantGrid};
 use mdwt_core::volume::ValueRange;
@@ -416,6 +418,13 @@ impl VolumeMedium {
     #[cfg(test)]
     pub(crate) fn set_prefetch(&mut self, on: bool) {
         self.prefetch = on;
+    }
+
+    /// Drops the fine level, as for a volume whose fine level does not fit in
+    /// [`FINE_BUDGET`] (tests: their small volumes always have one).
+    #[cfg(test)]
+    pub(crate) fn drop_fine(&mut self) {
+        self.fine = None;
     }
 
     /// Replaces the transfer functions (one valid TF per channel) and recomputes the
@@ -929,6 +938,13 @@ impl<'a> MediumRay<'a> {
         BlendOf(&self.medium.majorants, blend, self.scale)
     }
 
+    /// [`MediumRay::blend_of`], each segment with its macrocell (for
+    /// [`MediumRay::blended_sigma_in`]).
+    #[inline(always)]
+    pub fn blend_in_cell(&self, blend: Blend) -> BlendInCell<'a> {
+        BlendInCell(&self.medium.majorants, blend, self.scale)
+    }
+
     /// Whether channel `n`'s extinction at `t` exceeds `threshold` (the test `ξ·m < σ`
     /// of a tentative collision), evaluating the density only where the fine majorant
     /// cannot already prove it does not; counts the evaluations it makes.
@@ -996,20 +1012,24 @@ impl<'a> MediumRay<'a> {
         }
     }
 
-    /// Blended extinction of every channel at `t`, fetching only the channels whose
-    /// fine majorant is not 0 there (the others have `σ = 0` exactly); counted as one
-    /// density sample per channel fetched.
+    /// Blended extinction of every channel at `t`, a point of macrocell `cell`,
+    /// fetching only the channels whose majorant is not 0 there (the others have
+    /// `σ = 0` exactly): the fine majorant where the medium has a fine level, else the
+    /// macrocell's own. Counted as one density sample per channel fetched.
     #[inline(always)]
-    pub fn blended_sigma_unless_empty(&self, blend: Blend, t: f32, counters: &mut Counters) -> f32 {
+    pub fn blended_sigma_in(
+        &self,
+        blend: Blend,
+        t: f32,
+        cell: u32,
+        counters: &mut Counters,
+    ) -> f32 {
         let q = self.grid.at(t);
-        let Some(f) = &self.medium.fine else {
-            return self.medium.blended_sigma_at(blend, q, counters) * self.scale;
-        };
-        let (cell, fine) = (f.cell_at(q), f.majorants());
+        let (cell, majorants) = self.zero_test(q, cell);
         let stencil = self.medium.volume.stencil(q);
         let (mut sum, mut max) = (0.0f32, 0.0f32);
         for k in 0..self.num_channels() {
-            if fine.channel(cell, k) > 0.0 {
+            if majorants.channel(cell, k) > 0.0 {
                 counters.density_samples += 1;
                 let s = self.medium.sigma_of(k, &stencil);
                 sum += s;
@@ -1021,6 +1041,37 @@ impl<'a> MediumRay<'a> {
             Blend::Max | Blend::Mix => max,
         };
         blended * self.scale
+    }
+
+    /// [`MediumRay::prefetch_all`] of only the channels that
+    /// [`MediumRay::blended_sigma_in`] at `t` (in macrocell `cell`) would fetch: a
+    /// channel that is 0 there would take cache lines, and some of the few loads the
+    /// CPU keeps in flight, for nothing.
+    #[inline(always)]
+    pub fn prefetch_in(&self, t: f32, cell: u32) {
+        if self.medium.prefetch {
+            let q = self.grid.at(t);
+            let (cell, majorants) = self.zero_test(q, cell);
+            let stencil = self.medium.volume.stencil(q);
+            for (k, c) in self.medium.volume.channels().iter().enumerate() {
+                if majorants.channel(cell, k) > 0.0 {
+                    c.prefetch_stencil(&stencil);
+                }
+            }
+        }
+    }
+
+    /// The cell and grid whose per-channel majorants prove channels 0 at grid point
+    /// `q` of macrocell `cell`: the fine level's where there is one (tighter), else
+    /// the macrocell's. A macrocell's majorant bounds every point within half a voxel
+    /// of it (its range holds the one-voxel apron), so a `q` that rounding puts just
+    /// past the segment's cell is still covered.
+    #[inline(always)]
+    fn zero_test(&self, q: Vec3, cell: u32) -> (u32, &'a MajorantGrid) {
+        match &self.medium.fine {
+            Some(f) => (f.cell_at(q), f.majorants()),
+            None => (cell, &self.medium.majorants),
+        }
     }
 
     /// Colour of channel `n` at `t`.
@@ -1117,6 +1168,19 @@ pub(crate) struct Maxed<'a>(&'a MajorantGrid, f32);
 /// The majorant of a blend's extinction.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct BlendOf<'a>(&'a MajorantGrid, Blend, f32);
+/// A blend's majorant with the macrocell it holds in, whose per-channel majorants
+/// tell which channels are 0 throughout the segment.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct BlendInCell<'a>(&'a MajorantGrid, Blend, f32);
+
+/// The majorant of one segment of [`BlendInCell`], and the segment's cell.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct InCell {
+    /// The blend's majorant.
+    pub m: f32,
+    /// The macrocell (linear index).
+    pub cell: u32,
+}
 
 /// The `N` majorants of one segment, per world unit.
 #[derive(Clone, Copy, Debug)]
@@ -1181,6 +1245,24 @@ impl MajorantKind for Maxed<'_> {
     #[inline(always)]
     fn at(self, cell: u32) -> f32 {
         self.0.max(cell) * self.1
+    }
+}
+
+impl MajorantKind for BlendInCell<'_> {
+    type Majorant = InCell;
+    #[inline(always)]
+    fn at(self, cell: u32) -> InCell {
+        InCell {
+            m: BlendOf(self.0, self.1, self.2).at(cell),
+            cell,
+        }
+    }
+}
+
+impl SegmentMajorant for InCell {
+    #[inline(always)]
+    fn value(self) -> f32 {
+        self.m
     }
 }
 

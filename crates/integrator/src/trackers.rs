@@ -488,6 +488,87 @@ mod tests {
         }
     }
 
+    /// Ratio tracking fetches only the channels whose majorant is not 0 at a point: the
+    /// fine level's where the medium has one, else the macrocell's. Either way the
+    /// skipped channels are exactly 0 there, so without a fine level the estimates,
+    /// the random numbers left and the tentative collisions are those with it, bit
+    /// for bit; and the macrocells alone already spare fetches.
+    #[test]
+    fn ratio_tracking_skips_the_channels_a_macrocell_proves_empty() {
+        use crate::transmittance;
+        // Three channels, each dense in its own third of x and 0 elsewhere.
+        let d = UVec3::new(24, 13, 11);
+        let n = (d.x * d.y * d.z) as usize;
+        let mut rng = Rng::new(8, 1);
+        let chans = (0..3u32)
+            .map(|k| {
+                let v: Vec<f32> = (0..n as u32)
+                    .map(|i| {
+                        if (i % d.x) / 8 == k {
+                            rng.next_f32()
+                        } else {
+                            0.0
+                        }
+                    })
+                    .collect();
+                Arc::new(Channel::new("c", d, VoxelData::from(v)).unwrap())
+            })
+            .collect();
+        let volume = Arc::new(Volume::new(d, glam::Vec3::ONE, chans).unwrap());
+        let tf = TransferFunction::new(vec![[0.0, 1.0, 0.5, 0.2]], vec![[0.0, 0.0], [1.0, 0.5]])
+            .with_domain(0.0, 1.0);
+        let fine = VolumeMedium::new(
+            volume,
+            Affine3A::IDENTITY,
+            &[tf.clone(), tf.clone(), tf],
+            1.0,
+            4,
+        )
+        .unwrap();
+        assert!(
+            fine.fine_level().is_some(),
+            "the test needs a medium with a fine level"
+        );
+        let mut coarse = fine.clone();
+        coarse.drop_fine();
+        coarse.set_prefetch(true);
+        let (mut tentative, mut fetched, mut estimates) = (0, 0, 0);
+        for i in 0..300u64 {
+            let mut r = Rng::new(23, i);
+            let o = glam::Vec3::new(r.next_f32() * 60.0 - 18.0, r.next_f32() * 30.0 - 8.0, -5.0);
+            let target = glam::Vec3::new(r.next_f32() * 24.0, r.next_f32() * 13.0, 11.0);
+            let ray = Ray::new(o, (target - o).normalize());
+            let (Some(a), Some(b)) = (
+                fine.ray(&ray, 0.0, f32::INFINITY),
+                coarse.ray(&ray, 0.0, f32::INFINITY),
+            ) else {
+                continue;
+            };
+            for blend in [Blend::Density, Blend::Max, Blend::Mix] {
+                let (mut ra, mut rb) = (Rng::new(4, i), Rng::new(4, i));
+                let (mut ca, mut cb) = (Counters::default(), Counters::default());
+                let ratio = ShadowEstimator::Ratio;
+                let ta = transmittance::through(ratio, &a, blend, 1.0, &mut ra, &mut ca);
+                let tb = transmittance::through(ratio, &b, blend, 1.0, &mut rb, &mut cb);
+                assert_eq!(ta.to_bits(), tb.to_bits(), "ray {i}, {blend:?}");
+                assert_eq!(ra.next_u32(), rb.next_u32());
+                assert_eq!(ca.null_collisions, cb.null_collisions);
+                tentative += cb.null_collisions;
+                fetched += cb.density_samples;
+                estimates += 1;
+            }
+        }
+        // A macrocell of 4 voxels holds at most two of the channels (its own third and,
+        // through the apron, a neighbouring one), so at most two of the three are
+        // fetched at a tentative collision: the null ones, and at most one per
+        // estimate that Russian roulette ends.
+        assert!(tentative > 1000, "{tentative} null collisions");
+        assert!(
+            fetched <= 2 * (tentative + estimates),
+            "{fetched} fetches for {tentative} null collisions in {estimates} estimates"
+        );
+    }
+
     /// A 21×17×13 volume of `channels` uint8 channels, a third of the voxels 0 and the
     /// rest random (stream `stream`), with a ramp TF for each: empty and dense cells
     /// side by side.

@@ -105,20 +105,34 @@ pub(crate) fn track_segment(
     }
 }
 
+/// A segment's majorant as [`sample_t_maj`] reads it: the value that sets the rate of
+/// tentative collisions, and whatever else the walk hands the collision test with it.
+pub(crate) trait SegmentMajorant: Copy {
+    /// The majorant.
+    fn value(self) -> f32;
+}
+
+impl SegmentMajorant for f32 {
+    #[inline(always)]
+    fn value(self) -> f32 {
+        self
+    }
+}
+
 /// Delta tracking of one medium over a sequence of majorant segments, the shape of
 /// pbrt-v4's `SampleT_maj`: `collide` receives `(t, majorant, rng)` at each tentative
 /// collision, and the `next` one's position as [`track_segment`] gives it. Returns
 /// where it stopped, or `None` if the walk left the last segment.
 #[inline(always)]
-pub(crate) fn sample_t_maj(
-    segments: impl Iterator<Item = MajorantSegment<f32>>,
+pub(crate) fn sample_t_maj<M: SegmentMajorant>(
+    segments: impl Iterator<Item = MajorantSegment<M>>,
     rng: &mut Rng,
-    mut collide: impl FnMut(f32, f32, f32, &mut Rng) -> Event,
+    mut collide: impl FnMut(f32, f32, M, &mut Rng) -> Event,
 ) -> Option<f32> {
     let mut tau = rng.exponential();
     for seg in segments {
         let m = seg.majorant;
-        if let Some(t) = track_segment(&mut tau, seg.t0, seg.t1, m, rng, |t, next, rng| {
+        if let Some(t) = track_segment(&mut tau, seg.t0, seg.t1, m.value(), rng, |t, next, rng| {
             collide(t, next, m, rng)
         }) {
             return Some(t);

@@ -115,13 +115,16 @@ fn ratio(
 ) -> f32 {
     let mut tr = before;
     let stopped = sample_t_maj(
-        ray.segments(ray.blend_of(blend), ray.t1),
+        ray.segments(ray.blend_in_cell(blend), ray.t1),
         rng,
         |t, next, m, rng| {
-            ray.prefetch_all(next);
-            // Where the fine majorant is 0 the weight is exactly 1, without a fetch.
-            let s = ray.blended_sigma_unless_empty(blend, t, counters);
-            ratio_step(&mut tr, s / m, rng, counters)
+            // A guess of the next point's cell (it is often in the same one): only a
+            // hint for the prefetch.
+            ray.prefetch_in(next, m.cell);
+            // Channels whose majorant is 0 here are not fetched; where all are, the
+            // weight is exactly 1 without a fetch.
+            let s = ray.blended_sigma_in(blend, t, m.cell, counters);
+            ratio_step(&mut tr, s / m.m, rng, counters)
         },
     );
     if stopped.is_some() { 0.0 } else { tr }
