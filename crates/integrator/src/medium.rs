@@ -10,8 +10,8 @@
 //! - *which majorants hold where*: an iterator of [`MajorantSegment`]s `(t0, t1,
 //!   majorant)` in ray order, for the kind of majorant a method needs
 //!   ([`MediumRay::segments`] with [`MediumRay::per_channel`], [`MediumRay::one_channel`],
-//!   [`MediumRay::summed`], [`MediumRay::maxed`], [`MediumRay::blend_of`] or
-//!   [`MediumRay::blend_in_cell`], whose segments carry their macrocell);
+//!   [`MediumRay::blend_of`] or [`MediumRay::blend_in_cell`], whose segments carry
+//!   their macrocell);
 //! - *what the medium is at `t`*: [`MediumRay::sigma_exceeds`] (a collision test),
 //!   [`MediumRay::color`],
 //!   [`MediumRay::at`] for several channels at one point, and the blended extinction
@@ -658,7 +658,7 @@ impl VolumeMedium {
 
     /// Blended extinction of every channel at grid point `q`, per unit of the volume's
     /// own frame.
-    #[inline(always)]
+    #[cfg(test)]
     fn blended_sigma_at(&self, blend: Blend, q: Vec3, counters: &mut Counters) -> f32 {
         self.blended_sigma_of(blend, &self.volume.stencil(q), counters)
     }
@@ -920,18 +920,6 @@ impl<'a> MediumRay<'a> {
         OneChannel(&self.medium.majorants, n, self.scale)
     }
 
-    /// The bound of `Σ_n σ_n` (the cumulative method, density-blend shadow rays).
-    #[inline(always)]
-    pub fn summed(&self) -> Summed<'a> {
-        Summed(&self.medium.majorants, self.scale)
-    }
-
-    /// The bound of `max_n σ_n` (the max and mix blends).
-    #[inline(always)]
-    pub fn maxed(&self) -> Maxed<'a> {
-        Maxed(&self.medium.majorants, self.scale)
-    }
-
     /// The bound of the extinction of `blend`.
     #[inline(always)]
     pub fn blend_of(&self, blend: Blend) -> BlendOf<'a> {
@@ -972,20 +960,11 @@ impl<'a> MediumRay<'a> {
         }
     }
 
-    /// [`MediumRay::prefetch`] of every channel (for a blended or summed evaluation).
-    #[inline(always)]
-    pub fn prefetch_all(&self, t: f32) {
-        if self.medium.prefetch {
-            let stencil = self.medium.volume.stencil(self.grid.at(t));
-            for c in self.medium.volume.channels() {
-                c.prefetch_stencil(&stencil);
-            }
-        }
-    }
-
     /// Whether the blended extinction of every channel at `t` exceeds `threshold`, as
     /// [`MediumRay::sigma_exceeds`] (counted as `N` density samples when evaluated).
-    #[inline(always)]
+    /// Trackers use [`MediumRay::blended_sigma_exceeds_in`], which knows the
+    /// macrocell; tests compare media at a point with this.
+    #[cfg(test)]
     pub fn blended_sigma_exceeds(
         &self,
         blend: Blend,
@@ -1043,10 +1022,36 @@ impl<'a> MediumRay<'a> {
         blended * self.scale
     }
 
-    /// [`MediumRay::prefetch_all`] of only the channels that
-    /// [`MediumRay::blended_sigma_in`] at `t` (in macrocell `cell`) would fetch: a
-    /// channel that is 0 there would take cache lines, and some of the few loads the
-    /// CPU keeps in flight, for nothing.
+    /// [`MediumRay::blended_sigma_exceeds`] at `t`, a point of macrocell `cell`,
+    /// fetching only the channels whose majorant is not 0 there (as
+    /// [`MediumRay::blended_sigma_in`]).
+    #[inline(always)]
+    pub fn blended_sigma_exceeds_in(
+        &self,
+        blend: Blend,
+        t: f32,
+        cell: u32,
+        threshold: f32,
+        counters: &mut Counters,
+    ) -> bool {
+        !self.fine_rules_out(blend, t, threshold)
+            && self.blended_sigma_in(blend, t, cell, counters) > threshold
+    }
+
+    /// The channels (bit `k` for channel `k`) whose majorant is not 0 at `t`, a point
+    /// of macrocell `cell`: the fine level's where there is one, else the
+    /// macrocell's. Every other channel has `σ = 0` exactly there.
+    #[inline(always)]
+    pub fn nonzero_channels(&self, t: f32, cell: u32) -> u32 {
+        let (cell, majorants) = self.zero_test(self.grid.at(t), cell);
+        (0..self.num_channels())
+            .filter(|&k| majorants.channel(cell, k) > 0.0)
+            .fold(0, |mask, k| mask | 1 << k)
+    }
+
+    /// [`MediumRay::prefetch`] of the channels that [`MediumRay::blended_sigma_in`] at
+    /// `t` (in macrocell `cell`) would fetch: a channel that is 0 there would take
+    /// cache lines, and some of the few loads the CPU keeps in flight, for nothing.
     #[inline(always)]
     pub fn prefetch_in(&self, t: f32, cell: u32) {
         if self.medium.prefetch {
@@ -1159,12 +1164,6 @@ pub(crate) struct PerChannel<'a>(&'a MajorantGrid, f32);
 /// One channel's majorant.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct OneChannel<'a>(&'a MajorantGrid, usize, f32);
-/// The summed majorant.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Summed<'a>(&'a MajorantGrid, f32);
-/// The max majorant.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Maxed<'a>(&'a MajorantGrid, f32);
 /// The majorant of a blend's extinction.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct BlendOf<'a>(&'a MajorantGrid, Blend, f32);
@@ -1229,22 +1228,6 @@ impl MajorantKind for OneChannel<'_> {
     #[inline(always)]
     fn at(self, cell: u32) -> f32 {
         self.0.channel(cell, self.1) * self.2
-    }
-}
-
-impl MajorantKind for Summed<'_> {
-    type Majorant = f32;
-    #[inline(always)]
-    fn at(self, cell: u32) -> f32 {
-        self.0.sum(cell) * self.1
-    }
-}
-
-impl MajorantKind for Maxed<'_> {
-    type Majorant = f32;
-    #[inline(always)]
-    fn at(self, cell: u32) -> f32 {
-        self.0.max(cell) * self.1
     }
 }
 

@@ -330,19 +330,21 @@ fn cumulative(ray: &MediumRay<'_>, rng: &mut Rng, counters: &mut Counters) -> Op
     let n = ray.num_channels();
     let mut hit = 0;
     let found = sample_t_maj(
-        ray.segments(ray.summed(), ray.t1),
+        ray.segments(ray.blend_in_cell(Blend::Density), ray.t1),
         rng,
         |t, next, m, rng| {
-            let mut threshold = rng.next_f32() * m;
-            ray.prefetch_all(next);
+            let mut threshold = rng.next_f32() * m.m;
+            ray.prefetch_in(next, m.cell);
             // Σ σ_k ≤ Σ fine majorants: where that sum is at most the threshold, no
             // channel takes it below zero (the same random number, the same decision).
             if ray.fine_rules_out(Blend::Density, t, threshold) {
                 counters.null_collisions += 1;
                 return Event::Null;
             }
-            let point = ray.at(t);
-            for k in 0..n {
+            // A channel whose majorant is 0 here has σ = 0: it takes nothing off the
+            // threshold and is not fetched.
+            let (point, nonzero) = (ray.at(t), ray.nonzero_channels(t, m.cell));
+            for k in (0..n).filter(|&k| nonzero & 1 << k != 0) {
                 counters.density_samples += 1;
                 let s = point.sigma(k);
                 if s > threshold {
@@ -366,22 +368,27 @@ fn blend(ray: &MediumRay<'_>, rng: &mut Rng, counters: &mut Counters, mix: bool)
     let mut sigma = [0.0f32; MAX_CHANNELS];
     let mut densest = 0;
     let which = if mix { Blend::Mix } else { Blend::Max };
-    let found = sample_t_maj(ray.segments(ray.maxed(), ray.t1), rng, |t, next, m, rng| {
+    let segments = ray.segments(ray.blend_in_cell(Blend::Max), ray.t1);
+    let found = sample_t_maj(segments, rng, |t, next, m, rng| {
         // The null-collision test, the threshold `ξ·m` drawn first (see `is_real`):
         // the fine majorant settles most null collisions without a fetch.
-        let threshold = rng.next_f32() * m;
-        ray.prefetch_all(next);
+        let threshold = rng.next_f32() * m.m;
+        ray.prefetch_in(next, m.cell);
         if !ray.fine_rules_out(which, t, threshold) {
-            let point = ray.at(t);
+            // Channels whose majorant is 0 here have σ = 0 and are not fetched.
+            let (point, nonzero) = (ray.at(t), ray.nonzero_channels(t, m.cell));
             let mut max = 0.0f32;
             for (k, s) in sigma[..n].iter_mut().enumerate() {
-                *s = point.sigma(k);
+                *s = 0.0;
+                if nonzero & 1 << k != 0 {
+                    counters.density_samples += 1;
+                    *s = point.sigma(k);
+                }
                 if *s > max {
                     max = *s;
                     densest = k;
                 }
             }
-            counters.density_samples += n as u64;
             if threshold < max {
                 return Event::Stop;
             }
@@ -488,13 +495,15 @@ mod tests {
         }
     }
 
-    /// Ratio tracking fetches only the channels whose majorant is not 0 at a point: the
-    /// fine level's where the medium has one, else the macrocell's. Either way the
-    /// skipped channels are exactly 0 there, so without a fine level the estimates,
-    /// the random numbers left and the tentative collisions are those with it, bit
-    /// for bit; and the macrocells alone already spare fetches.
+    /// Ratio tracking, and the trackers and delta tracking that evaluate several
+    /// channels at a point (the cumulative method, the max and mix blends), fetch
+    /// only the channels whose majorant is not 0 there: the fine level's where the
+    /// medium has one, else the macrocell's. Either way the skipped channels are
+    /// exactly 0 there, so without a fine level the hits, estimates, random numbers
+    /// left and null collisions are those with it, bit for bit; and the macrocells
+    /// alone already spare fetches.
     #[test]
-    fn ratio_tracking_skips_the_channels_a_macrocell_proves_empty() {
+    fn evaluations_skip_the_channels_a_macrocell_proves_empty() {
         use crate::transmittance;
         // Three channels, each dense in its own third of x and 0 elsewhere.
         let d = UVec3::new(24, 13, 11);
@@ -544,18 +553,39 @@ mod tests {
             ) else {
                 continue;
             };
-            for blend in [Blend::Density, Blend::Max, Blend::Mix] {
-                let (mut ra, mut rb) = (Rng::new(4, i), Rng::new(4, i));
+            for tracker in [Tracker::Cumulative, Tracker::BlendMax, Tracker::BlendMix] {
+                let (mut ra, mut rb) = (Rng::new(3, i), Rng::new(3, i));
                 let (mut ca, mut cb) = (Counters::default(), Counters::default());
-                let ratio = ShadowEstimator::Ratio;
-                let ta = transmittance::through(ratio, &a, blend, 1.0, &mut ra, &mut ca);
-                let tb = transmittance::through(ratio, &b, blend, 1.0, &mut rb, &mut cb);
-                assert_eq!(ta.to_bits(), tb.to_bits(), "ray {i}, {blend:?}");
+                assert_eq!(
+                    tracker.first_collision(&a, 0, &mut ra, &mut ca),
+                    tracker.first_collision(&b, 0, &mut rb, &mut cb),
+                    "{tracker:?}, ray {i}"
+                );
                 assert_eq!(ra.next_u32(), rb.next_u32());
                 assert_eq!(ca.null_collisions, cb.null_collisions);
-                tentative += cb.null_collisions;
-                fetched += cb.density_samples;
-                estimates += 1;
+            }
+            for (estimator, blend) in [
+                (ShadowEstimator::Ratio, Blend::Density),
+                (ShadowEstimator::Ratio, Blend::Max),
+                (ShadowEstimator::Ratio, Blend::Mix),
+                (ShadowEstimator::Delta, Blend::Max),
+            ] {
+                let (mut ra, mut rb) = (Rng::new(4, i), Rng::new(4, i));
+                let (mut ca, mut cb) = (Counters::default(), Counters::default());
+                let ta = transmittance::through(estimator, &a, blend, 1.0, &mut ra, &mut ca);
+                let tb = transmittance::through(estimator, &b, blend, 1.0, &mut rb, &mut cb);
+                assert_eq!(
+                    ta.to_bits(),
+                    tb.to_bits(),
+                    "ray {i}, {estimator:?}, {blend:?}"
+                );
+                assert_eq!(ra.next_u32(), rb.next_u32());
+                assert_eq!(ca.null_collisions, cb.null_collisions);
+                if estimator == ShadowEstimator::Ratio {
+                    tentative += cb.null_collisions;
+                    fetched += cb.density_samples;
+                    estimates += 1;
+                }
             }
         }
         // A macrocell of 4 voxels holds at most two of the channels (its own third and,

@@ -87,13 +87,13 @@ fn ratio_step(tr: &mut f32, ratio: f32, rng: &mut Rng, counters: &mut Counters) 
 /// Delta tracking: 1 when the walk leaves the interval, 0 at a real collision.
 fn delta(ray: &MediumRay<'_>, blend: Blend, rng: &mut Rng, counters: &mut Counters) -> f32 {
     let hit = sample_t_maj(
-        ray.segments(ray.blend_of(blend), ray.t1),
+        ray.segments(ray.blend_in_cell(blend), ray.t1),
         rng,
         |t, next, m, rng| {
             // The null-collision test, the threshold `ξ·m` drawn first (see `is_real`).
-            let threshold = rng.next_f32() * m;
-            ray.prefetch_all(next);
-            if ray.blended_sigma_exceeds(blend, t, threshold, counters) {
+            let threshold = rng.next_f32() * m.m;
+            ray.prefetch_in(next, m.cell);
+            if ray.blended_sigma_exceeds_in(blend, t, m.cell, threshold, counters) {
                 Event::Stop
             } else {
                 counters.null_collisions += 1;
