@@ -163,9 +163,12 @@ fn a_chosen_macrocell_size_renders_as_that_size_given() {
     assert_same_bits("chosen vs given macrocell sizes", &auto, &fixed);
 }
 
-/// Method #2 traces a pixel's samples eight at a time, their rays walked together
-/// (`one_dda_packet`), except where extra layers are kept; the layers' sample-by-sample
-/// path gives the same bits, for 1 to 4 channels, with and without a light.
+/// Method #2 traces samples eight at a time, their rays walked together
+/// (`one_dda_packet`): a pixel's own samples, or at fewer samples per visit those of
+/// neighbouring pixels of a row, the row's last few alone; except where extra layers
+/// are kept. The layers' sample-by-sample path gives the same bits, for 1 to 4
+/// channels, with and without a light, at 1, 3, 4 and 24 samples per pixel (rows of
+/// 9 pixels: 9, 27 and 36 samples, so packets span pixels and leave some over).
 #[test]
 fn samples_traced_in_packets_are_the_samples_traced_alone() {
     for channels in 1..=4 {
@@ -182,32 +185,34 @@ fn samples_traced_in_packets_are_the_samples_traced_alone() {
                     irradiance: Vec3::splat(1.5),
                 }];
             }
-            let render = |aovs: mdwt_integrator::Aovs| {
-                let mut r = Renderer::new(
-                    &scene,
-                    RenderSettings {
-                        aovs,
-                        ..settings(Method::OneDda, 2, 24)
-                    },
-                )
-                .expect("renderer");
-                r.render();
-                r.image()
-            };
-            let packets = render(mdwt_integrator::Aovs::default());
-            let alone = render(mdwt_integrator::Aovs {
-                depth: true,
-                ..Default::default()
-            });
-            assert!(
-                packets.pixels.iter().any(|p| p[3] > 0.0),
-                "{channels}: empty"
-            );
-            assert_same_bits(
-                &format!("{channels} channels, light {light}: packets vs alone"),
-                &packets,
-                &alone,
-            );
+            for spp in [1, 3, 4, 24] {
+                let render = |aovs: mdwt_integrator::Aovs| {
+                    let mut r = Renderer::new(
+                        &scene,
+                        RenderSettings {
+                            aovs,
+                            ..settings(Method::OneDda, 2, spp)
+                        },
+                    )
+                    .expect("renderer");
+                    r.render();
+                    r.image()
+                };
+                let packets = render(mdwt_integrator::Aovs::default());
+                let alone = render(mdwt_integrator::Aovs {
+                    depth: true,
+                    ..Default::default()
+                });
+                assert!(
+                    packets.pixels.iter().any(|p| p[3] > 0.0),
+                    "{channels}: empty"
+                );
+                assert_same_bits(
+                    &format!("{channels} channels, light {light}, {spp} spp: packets vs alone"),
+                    &packets,
+                    &alone,
+                );
+            }
         }
     }
 }

@@ -39,10 +39,53 @@ const ROUNDS_PER_VISIT: u32 = 16;
 
 pub use sums::{SampleSet, SumsError, SumsMerge, SumsPart, SumsPartMut};
 
-/// Traces [`LANES`] samples `s` of pixel `(px, py)` at once, each what the one-sample
-/// closure of [`PixelSums::add_samples`] returns for it (only the RGBA is used).
+/// Traces [`LANES`] samples at once, sample `s` of pixel `(px, py)` for each lane
+/// `[px, py, s]`, into the lane's slot of the results, each what the one-sample
+/// closure of [`PixelSums::add_samples`] returns for it (only the RGBA is used). The
+/// results are written in place: returned by value, the eight of them were copied
+/// once more on the way out of every packet.
 pub(crate) type PacketFn<'a> =
-    dyn Fn(u32, u32, &[u32; LANES], &mut Counters) -> [SampleResult; LANES] + Sync + 'a;
+    dyn Fn(&[[u32; 3]; LANES], &mut [SampleResult; LANES], &mut Counters) + Sync + 'a;
+
+/// Rounds `rounds` of every pixel of row `y` (its RGBA sums `row`), [`LANES`] samples
+/// at a time by `packet`: a pixel's samples in order, then the next pixel's, so that a
+/// packet holds one pixel's samples or those of neighbours (at 4 samples per pixel,
+/// two pixels; at 1, eight). The few left at the row's end go one by one through
+/// `sample`. Each sample's result is what `sample` gives it, and each pixel adds its
+/// samples in their order, so the sums are those of tracing them one by one.
+fn add_row_in_packets(
+    row: &mut [[f64; 8]],
+    y: u32,
+    rounds: &std::ops::Range<u32>,
+    set: SampleSet,
+    packet: &PacketFn<'_>,
+    sample: &impl Fn(u32, u32, u32, &mut Counters) -> SampleResult,
+    counters: &mut Counters,
+) {
+    // Each lane: pixel x, round j, and the sample it traces.
+    let mut queue = [(0u32, 0u32); LANES];
+    let mut lanes = [[0u32, y, 0]; LANES];
+    let mut results = [SampleResult::default(); LANES];
+    let mut queued = 0;
+    for x in 0..row.len() as u32 {
+        for j in rounds.clone() {
+            queue[queued] = (x, j);
+            lanes[queued] = [x, y, set.index(j)];
+            queued += 1;
+            if queued == LANES {
+                packet(&lanes, &mut results, counters);
+                for (&(x, j), r) in queue.iter().zip(&results) {
+                    add_rgba(&mut row[x as usize], &r.rgba, j == 0);
+                }
+                queued = 0;
+            }
+        }
+    }
+    for &(x, j) in &queue[..queued] {
+        let r = sample(x, y, set.index(j), counters);
+        add_rgba(&mut row[x as usize], &r.rgba, j == 0);
+    }
+}
 
 /// The accumulation under the name the renderer has always used for it.
 pub(super) type Accum = PixelSums;
@@ -199,7 +242,8 @@ impl Accum {
     /// `sample(px, py, s, counters)`, in parallel on the current rayon pool, each band
     /// up to [`ROUNDS_PER_VISIT`] rounds at a time, pixel by pixel (a pixel's samples
     /// in order; [`LANES`] at a time by `packet`, when given, for bands without extra
-    /// layers); stops at the next such visit once `abort` is set. The `k`-th sample a band
+    /// layers: a pixel's own, or those of the next pixels of its row, see
+    /// [`add_row_in_packets`]); stops at the next such visit once `abort` is set. The `k`-th sample a band
     /// takes is sample `s = set.index(k)` of its pixels (every sample in order for
     /// [`SampleSet::ALL`]). Returns the summed work counters.
     pub(crate) fn add_samples(
@@ -238,20 +282,23 @@ impl Accum {
                     let rounds = k..k + (target - k).min(ROUNDS_PER_VISIT);
                     if plain {
                         for (y, row) in (row0..).zip(rgba.chunks_mut(width)) {
-                            for (x, sums) in (0..).zip(row) {
-                                let mut j = rounds.start;
-                                while let Some(packet) =
-                                    packet.filter(|_| rounds.end - j >= LANES as u32)
-                                {
-                                    let s = std::array::from_fn(|l| set.index(j + l as u32));
-                                    for r in &packet(x, y, &s, &mut counters) {
-                                        add_rgba(sums, &r.rgba, j == 0);
-                                        j += 1;
+                            match packet {
+                                Some(packet) => add_row_in_packets(
+                                    row,
+                                    y,
+                                    &rounds,
+                                    set,
+                                    packet,
+                                    &sample,
+                                    &mut counters,
+                                ),
+                                None => {
+                                    for (x, sums) in (0..).zip(row) {
+                                        for j in rounds.clone() {
+                                            let r = sample(x, y, set.index(j), &mut counters);
+                                            add_rgba(sums, &r.rgba, j == 0);
+                                        }
                                     }
-                                }
-                                for j in j..rounds.end {
-                                    let r = sample(x, y, set.index(j), &mut counters);
-                                    add_rgba(sums, &r.rgba, j == 0);
                                 }
                             }
                         }

@@ -60,8 +60,8 @@ pub struct RenderStats {
     pub macrocell_sizes: Vec<u32>,
 }
 
-/// One camera sample's outcome.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// One camera sample's outcome (the default: transparent black, nothing hit).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct SampleResult {
     /// RGBA: shaded colour at the collision (or background) and 1 (or 0); for
     /// marchers the composited colour over the background and the accumulated alpha.
@@ -420,11 +420,20 @@ impl Renderer {
         };
         let miss = this.background_sample();
         let covers = |px, py| footprint.as_ref().is_none_or(|f| f.covers(px, py));
-        let packet = |px, py, s: &[u32; LANES], counters: &mut Counters| {
-            if covers(px, py) {
-                this.sample_packet(px, py, s, counters)
+        let packet = |lanes: &[[u32; 3]; LANES],
+                      out: &mut [SampleResult; LANES],
+                      counters: &mut Counters| {
+            if lanes.iter().all(|&[px, py, _]| covers(px, py)) {
+                this.sample_packet(lanes, out, counters)
             } else {
-                [miss; LANES]
+                // At the footprint's edge: the lanes one by one, as `sample` would.
+                for (r, &[px, py, s]) in out.iter_mut().zip(lanes) {
+                    *r = if covers(px, py) {
+                        this.sample(px, py, s, counters)
+                    } else {
+                        miss
+                    };
+                }
             }
         };
         let packet: Option<&PacketFn<'_>> = this.packets_apply().then_some(&packet);

@@ -98,38 +98,51 @@ impl Renderer {
             && matches!(self.world.media.as_slice(), [m] if (1..=4).contains(&m.num_channels()))
     }
 
-    /// Samples `s[l]` of pixel `(px, py)`, each exactly what [`sample`](Self::sample)
-    /// returns for it (`density_samples` aside: 0, the counters take them), their
-    /// camera rays tracked together (see [`one_dda_packet`]). Only where
-    /// [`packets_apply`](Self::packets_apply).
+    /// Sample `s` of pixel `(px, py)` for each lane `[px, py, s]` of `lanes` (a
+    /// pixel's samples, or those of neighbouring pixels) into `out`, each exactly what
+    /// [`sample`](Self::sample) returns for it (`density_samples` aside: 0, the
+    /// counters take them), their camera rays tracked together (see
+    /// [`one_dda_packet`]). Only where [`packets_apply`](Self::packets_apply).
     pub(super) fn sample_packet(
         &self,
-        px: u32,
-        py: u32,
-        s: &[u32; LANES],
+        lanes: &[[u32; 3]; LANES],
+        out: &mut [SampleResult; LANES],
         counters: &mut Counters,
-    ) -> [SampleResult; LANES] {
+    ) {
         match self.world.media[0].num_channels() {
-            1 => self.packet_n::<1>(px, py, s, counters),
-            2 => self.packet_n::<2>(px, py, s, counters),
-            3 => self.packet_n::<3>(px, py, s, counters),
-            _ => self.packet_n::<4>(px, py, s, counters),
+            1 => self.packet_n::<1>(lanes, out, counters),
+            2 => self.packet_n::<2>(lanes, out, counters),
+            3 => self.packet_n::<3>(lanes, out, counters),
+            _ => self.packet_n::<4>(lanes, out, counters),
         }
     }
 
     fn packet_n<const N: usize>(
         &self,
-        px: u32,
-        py: u32,
-        s: &[u32; LANES],
+        lanes: &[[u32; 3]; LANES],
+        out: &mut [SampleResult; LANES],
         counters: &mut Counters,
-    ) -> [SampleResult; LANES] {
+    ) {
         let mut rays = [Ray::new(Vec3::ZERO, Vec3::X); LANES];
-        let mut rngs: [Rng; LANES] = std::array::from_fn(|l| {
-            let (rng, ray) = self.camera_sample(px, py, s[l]);
-            rays[l] = ray;
-            rng
-        });
+        let [px0, py0, _] = lanes[0];
+        // A packet of one pixel's samples (the usual case from 8 samples per pixel on)
+        // starts its rays from one pixel: with the pixel a constant, the compiler
+        // shares its part of the seeding and jitter across the lanes (that loop took
+        // 60 % longer with each lane's pixel read from `lanes`).
+        let mut rngs: [Rng; LANES] = if lanes.iter().all(|&[px, py, _]| (px, py) == (px0, py0)) {
+            std::array::from_fn(|l| {
+                let (rng, ray) = self.camera_sample(px0, py0, lanes[l][2]);
+                rays[l] = ray;
+                rng
+            })
+        } else {
+            std::array::from_fn(|l| {
+                let [px, py, s] = lanes[l];
+                let (rng, ray) = self.camera_sample(px, py, s);
+                rays[l] = ray;
+                rng
+            })
+        };
         // As `World::first_collision` of one instance and no surface.
         let medium = &self.world.media[0];
         let mut walks = [None; LANES];
@@ -137,7 +150,6 @@ impl Renderer {
             *walk = medium.ray(ray, 0.0, f32::INFINITY);
         }
         let hits = one_dda_packet::<N>(&walks, &mut rngs, counters);
-        let mut out = [self.background_sample(); LANES];
         for l in 0..LANES {
             let (rgba, hit, depth) =
                 self.shade_tracked(hits[l], None, &rays[l], &mut rngs[l], counters);
@@ -148,7 +160,6 @@ impl Renderer {
                 density_samples: 0,
             };
         }
-        out
     }
 
     /// A Woodcock sample's colour from its first real collision `hit` (before the
