@@ -419,7 +419,7 @@ fn blend(ray: &MediumRay<'_>, rng: &mut Rng, counters: &mut Counters, mix: bool)
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::medium::VolumeMedium;
+    use crate::medium::{MediumRay, VolumeMedium};
     use crate::settings::ShadowEstimator;
     use glam::{Affine3A, UVec3};
     use mdwt_core::{Channel, Ray, TransferFunction, Volume, VoxelData};
@@ -461,36 +461,66 @@ mod tests {
             Tracker::BlendMax,
             Tracker::BlendMix,
         ];
-        for i in 0..300u64 {
-            let mut r = Rng::new(17, i);
-            let o = glam::Vec3::new(r.next_f32() * 40.0 - 10.0, r.next_f32() * 40.0 - 8.0, -4.0);
-            let target = glam::Vec3::new(r.next_f32() * 19.0, r.next_f32() * 23.0, 11.0);
-            let ray = Ray::new(o, (target - o).normalize());
-            let (Some(a), Some(b)) = (
-                plain.ray(&ray, 0.0, f32::INFINITY),
-                fetching.ray(&ray, 0.0, f32::INFINITY),
-            ) else {
-                continue;
-            };
+        for_ray_pairs(&plain, &fetching, d, 17, |i, a, b| {
             for tracker in trackers {
-                let (mut ra, mut rb) = (Rng::new(3, i), Rng::new(3, i));
-                let (mut ca, mut cb) = (Counters::default(), Counters::default());
-                assert_eq!(
-                    tracker.first_collision(&a, 0, &mut ra, &mut ca),
-                    tracker.first_collision(&b, 0, &mut rb, &mut cb),
-                    "{tracker:?}, ray {i}"
-                );
-                assert_eq!((ca, ra.next_u32()), (cb, rb.next_u32()));
+                let [along_a, along_b] = same_hit(tracker, a, b, i);
+                assert_eq!(along_a, along_b);
             }
             for estimator in [ShadowEstimator::Delta, ShadowEstimator::Ratio] {
                 for blend in [Blend::Density, Blend::Max, Blend::Mix] {
                     let (mut ra, mut rb) = (Rng::new(4, i), Rng::new(4, i));
                     let (mut ca, mut cb) = (Counters::default(), Counters::default());
-                    let ta = transmittance::through(estimator, &a, blend, 1.0, &mut ra, &mut ca);
-                    let tb = transmittance::through(estimator, &b, blend, 1.0, &mut rb, &mut cb);
+                    let ta = transmittance::through(estimator, a, blend, 1.0, &mut ra, &mut ca);
+                    let tb = transmittance::through(estimator, b, blend, 1.0, &mut rb, &mut cb);
                     assert_eq!(ta.to_bits(), tb.to_bits());
                     assert_eq!((ca, ra.next_u32()), (cb, rb.next_u32()));
                 }
+            }
+        });
+    }
+
+    /// `tracker` along walks `a` and `b` of ray `i` from the same random numbers:
+    /// asserts that they find the same hit, and returns each walk's counters and the
+    /// next random number of its stream.
+    fn same_hit(
+        tracker: Tracker,
+        a: &MediumRay<'_>,
+        b: &MediumRay<'_>,
+        i: u64,
+    ) -> [(Counters, u32); 2] {
+        let (mut ra, mut rb) = (Rng::new(3, i), Rng::new(3, i));
+        let (mut ca, mut cb) = (Counters::default(), Counters::default());
+        assert_eq!(
+            tracker.first_collision(a, 0, &mut ra, &mut ca),
+            tracker.first_collision(b, 0, &mut rb, &mut cb),
+            "{tracker:?}, ray {i}"
+        );
+        [(ca, ra.next_u32()), (cb, rb.next_u32())]
+    }
+
+    /// The walks through media `a` and `b` of one `dims`-voxel volume of 300 rays from
+    /// stream `seed`, each from a point before the grid's `z = 0` face (and around
+    /// it) to a point of its far face: `f(i, walk in a, walk in b)` for ray `i` when
+    /// it enters.
+    fn for_ray_pairs(
+        a: &VolumeMedium,
+        b: &VolumeMedium,
+        dims: UVec3,
+        seed: u64,
+        mut f: impl FnMut(u64, &MediumRay<'_>, &MediumRay<'_>),
+    ) {
+        let d = dims.as_vec3();
+        for i in 0..300u64 {
+            let mut r = Rng::new(seed, i);
+            let (x, y) = (r.next_f32() * 2.0 - 0.5, r.next_f32() * 2.0 - 0.5);
+            let o = glam::Vec3::new(x * d.x, y * d.y, -4.0);
+            let target = glam::Vec3::new(r.next_f32() * d.x, r.next_f32() * d.y, d.z);
+            let ray = Ray::new(o, (target - o).normalize());
+            if let (Some(wa), Some(wb)) = (
+                a.ray(&ray, 0.0, f32::INFINITY),
+                b.ray(&ray, 0.0, f32::INFINITY),
+            ) {
+                f(i, &wa, &wb);
             }
         }
     }
@@ -542,27 +572,10 @@ mod tests {
         coarse.drop_fine();
         coarse.set_prefetch(true);
         let (mut tentative, mut fetched, mut estimates) = (0, 0, 0);
-        for i in 0..300u64 {
-            let mut r = Rng::new(23, i);
-            let o = glam::Vec3::new(r.next_f32() * 60.0 - 18.0, r.next_f32() * 30.0 - 8.0, -5.0);
-            let target = glam::Vec3::new(r.next_f32() * 24.0, r.next_f32() * 13.0, 11.0);
-            let ray = Ray::new(o, (target - o).normalize());
-            let (Some(a), Some(b)) = (
-                fine.ray(&ray, 0.0, f32::INFINITY),
-                coarse.ray(&ray, 0.0, f32::INFINITY),
-            ) else {
-                continue;
-            };
+        for_ray_pairs(&fine, &coarse, d, 23, |i, a, b| {
             for tracker in [Tracker::Cumulative, Tracker::BlendMax, Tracker::BlendMix] {
-                let (mut ra, mut rb) = (Rng::new(3, i), Rng::new(3, i));
-                let (mut ca, mut cb) = (Counters::default(), Counters::default());
-                assert_eq!(
-                    tracker.first_collision(&a, 0, &mut ra, &mut ca),
-                    tracker.first_collision(&b, 0, &mut rb, &mut cb),
-                    "{tracker:?}, ray {i}"
-                );
-                assert_eq!(ra.next_u32(), rb.next_u32());
-                assert_eq!(ca.null_collisions, cb.null_collisions);
+                let [(ca, ra), (cb, rb)] = same_hit(tracker, a, b, i);
+                assert_eq!((ca.null_collisions, ra), (cb.null_collisions, rb));
             }
             for (estimator, blend) in [
                 (ShadowEstimator::Ratio, Blend::Density),
@@ -572,8 +585,8 @@ mod tests {
             ] {
                 let (mut ra, mut rb) = (Rng::new(4, i), Rng::new(4, i));
                 let (mut ca, mut cb) = (Counters::default(), Counters::default());
-                let ta = transmittance::through(estimator, &a, blend, 1.0, &mut ra, &mut ca);
-                let tb = transmittance::through(estimator, &b, blend, 1.0, &mut rb, &mut cb);
+                let ta = transmittance::through(estimator, a, blend, 1.0, &mut ra, &mut ca);
+                let tb = transmittance::through(estimator, b, blend, 1.0, &mut rb, &mut cb);
                 assert_eq!(
                     ta.to_bits(),
                     tb.to_bits(),
@@ -587,7 +600,7 @@ mod tests {
                     estimates += 1;
                 }
             }
-        }
+        });
         // A macrocell of 4 voxels holds at most two of the channels (its own third and,
         // through the apron, a neighbouring one), so at most two of the three are
         // fetched at a tentative collision: the null ones, and at most one per
