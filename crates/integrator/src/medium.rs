@@ -15,8 +15,8 @@
 //! - *what the medium is at `t`*: [`MediumRay::sigma_exceeds`] (a collision test),
 //!   [`MediumRay::color`],
 //!   [`MediumRay::at`] for several channels at one point, and the blended extinction
-//!   of every channel ([`MediumRay::blended_sigma_exceeds`],
-//!   [`MediumRay::blended_sigma_in`], which fetches only the channels whose fine or
+//!   of every channel ([`MediumRay::blended_sigma_exceeds_in`],
+//!   [`MediumRay::blended_sigma_in`], which fetch only the channels whose fine or
 //!   macrocell majorant is not 0 at the point).
 //!
 //! How the segments are generated is private to this module, so a hierarchical or
@@ -27,10 +27,13 @@
 //!
 //! **Fine majorants.** Where memory allows ([`FINE_BUDGET`]) a medium also holds
 //! majorants of 2-voxel cells ([`FineMajorants`]). The collision tests
-//! ([`MediumRay::sigma_exceeds`], [`MediumRay::blended_sigma_exceeds`]) compare the
+//! ([`MediumRay::sigma_exceeds`], [`MediumRay::blended_sigma_exceeds_in`]) compare the
 //! tracker's threshold `ξ·M` with the fine majorant first and evaluate the density only
 //! where it cannot prove the collision null: the same random numbers, the same
-//! decisions, far fewer fetches (the coarse grid stays what the DDA steps).
+//! decisions, far fewer fetches (the coarse grid stays what the DDA steps). Where
+//! several channels are evaluated at one point, a channel whose majorant there is 0
+//! (the fine one, or without a fine level the macrocell's, which holds the point
+//! within its apron) is not fetched: its `σ` is exactly 0.
 //!
 //! **Units.** Everything a [`MediumRay`] answers is per *world* unit along the ray, so
 //! trackers can compare and combine instances freely. Transfer functions give
@@ -663,7 +666,8 @@ impl VolumeMedium {
         self.blended_sigma_of(blend, &self.volume.stencil(q), counters)
     }
 
-    /// [`VolumeMedium::blended_sigma_at`] at the point of `stencil`.
+    /// Blended extinction of every channel at the point of `stencil`, per unit of the
+    /// volume's own frame (counted as `N` density samples).
     #[inline(always)]
     fn blended_sigma_of(&self, blend: Blend, stencil: &Stencil, counters: &mut Counters) -> f32 {
         let n = self.num_channels();
@@ -1022,8 +1026,9 @@ impl<'a> MediumRay<'a> {
         blended * self.scale
     }
 
-    /// [`MediumRay::blended_sigma_exceeds`] at `t`, a point of macrocell `cell`,
-    /// fetching only the channels whose majorant is not 0 there (as
+    /// Whether the blended extinction of every channel at `t`, a point of macrocell
+    /// `cell`, exceeds `threshold`, as [`MediumRay::sigma_exceeds`]: the fine majorant
+    /// first, then fetching only the channels whose majorant is not 0 there (as
     /// [`MediumRay::blended_sigma_in`]).
     #[inline(always)]
     pub fn blended_sigma_exceeds_in(
