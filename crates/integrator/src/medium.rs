@@ -1043,11 +1043,12 @@ impl<'a> MediumRay<'a> {
             && self.blended_sigma_in(blend, t, cell, counters) > threshold
     }
 
-    /// The channels (bit `k` for channel `k`) whose majorant is not 0 at `t`, a point
-    /// of macrocell `cell`: the fine level's where there is one, else the
-    /// macrocell's. Every other channel has `σ = 0` exactly there.
+    /// The channels (bit `k` for channel `k`, up to [`MAX_CHANNELS`]) whose majorant is
+    /// not 0 at `t`, a point of macrocell `cell`: the fine level's where there is one,
+    /// else the macrocell's. Every other channel has `σ = 0` exactly there.
     #[inline(always)]
-    pub fn nonzero_channels(&self, t: f32, cell: u32) -> u32 {
+    pub fn nonzero_channels(&self, t: f32, cell: u32) -> u64 {
+        const _: () = assert!(MAX_CHANNELS <= 64, "one bit per channel");
         let (cell, majorants) = self.zero_test(self.grid.at(t), cell);
         (0..self.num_channels())
             .filter(|&k| majorants.channel(cell, k) > 0.0)

@@ -344,7 +344,7 @@ fn cumulative(ray: &MediumRay<'_>, rng: &mut Rng, counters: &mut Counters) -> Op
             // A channel whose majorant is 0 here has σ = 0: it takes nothing off the
             // threshold and is not fetched.
             let (point, nonzero) = (ray.at(t), ray.nonzero_channels(t, m.cell));
-            for k in (0..n).filter(|&k| nonzero & 1 << k != 0) {
+            for k in (0..n).filter(|&k| nonzero & 1u64 << k != 0) {
                 counters.density_samples += 1;
                 let s = point.sigma(k);
                 if s > threshold {
@@ -380,7 +380,7 @@ fn blend(ray: &MediumRay<'_>, rng: &mut Rng, counters: &mut Counters, mix: bool)
             let mut max = 0.0f32;
             for (k, s) in sigma[..n].iter_mut().enumerate() {
                 *s = 0.0;
-                if nonzero & 1 << k != 0 {
+                if nonzero & 1u64 << k != 0 {
                     counters.density_samples += 1;
                     *s = point.sigma(k);
                 }
@@ -477,6 +477,44 @@ mod tests {
                 }
             }
         });
+    }
+
+    /// The same with more channels than a `u32` has bits (a channel mask of the skip
+    /// once was one): 40 channels, each 0 but in its own slab of `z`.
+    #[test]
+    fn the_skip_holds_for_many_channels() {
+        let d = UVec3::new(5, 4, 40);
+        let n = (d.x * d.y * d.z) as usize;
+        let mut rng = Rng::new(9, 2);
+        let chans = (0..40u32)
+            .map(|k| {
+                let v: Vec<f32> = (0..n as u32)
+                    .map(|i| {
+                        if i / (d.x * d.y) == k {
+                            rng.next_f32()
+                        } else {
+                            0.0
+                        }
+                    })
+                    .collect();
+                Arc::new(Channel::new("c", d, VoxelData::from(v)).unwrap())
+            })
+            .collect();
+        let volume = Arc::new(Volume::new(d, glam::Vec3::ONE, chans).unwrap());
+        let tf = TransferFunction::new(vec![[0.0, 1.0, 0.5, 0.2]], vec![[0.0, 0.0], [1.0, 1.0]])
+            .with_domain(0.0, 1.0);
+        let fine = VolumeMedium::new(volume, Affine3A::IDENTITY, &vec![tf; 40], 1.0, 4).unwrap();
+        let mut coarse = fine.clone();
+        coarse.drop_fine();
+        let mut hits = 0;
+        for_ray_pairs(&fine, &coarse, d, 31, |i, a, b| {
+            for tracker in [Tracker::Cumulative, Tracker::BlendMax, Tracker::BlendMix] {
+                let [(ca, ra), (cb, rb)] = same_hit(tracker, a, b, i);
+                assert_eq!((ca.null_collisions, ra), (cb.null_collisions, rb));
+                hits += (cb.density_samples > 0) as u32;
+            }
+        });
+        assert!(hits > 100, "{hits} walks evaluated a channel");
     }
 
     /// `tracker` along walks `a` and `b` of ray `i` from the same random numbers:
