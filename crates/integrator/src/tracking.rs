@@ -120,9 +120,11 @@ impl SegmentMajorant for f32 {
 }
 
 /// Delta tracking of one medium over a sequence of majorant segments, the shape of
-/// pbrt-v4's `SampleT_maj`: `collide` receives `(t, majorant, rng)` at each tentative
-/// collision, and the `next` one's position as [`track_segment`] gives it. Returns
-/// where it stopped, or `None` if the walk left the last segment.
+/// pbrt-v4's `SampleT_maj`: `collide` receives `(t, next, majorant, rng)` at each
+/// tentative collision, `next` the following one's position as [`track_segment`]
+/// gives it and `majorant` the segment's (its [`SegmentMajorant::value`] sets the
+/// rate; a kind such as the medium's `InCell` also names the segment's macrocell).
+/// Returns where it stopped, or `None` if the walk left the last segment.
 #[inline(always)]
 pub(crate) fn sample_t_maj<M: SegmentMajorant>(
     segments: impl Iterator<Item = MajorantSegment<M>>,

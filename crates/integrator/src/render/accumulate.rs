@@ -243,9 +243,9 @@ impl Accum {
     /// up to [`ROUNDS_PER_VISIT`] rounds at a time, pixel by pixel (a pixel's samples
     /// in order; [`LANES`] at a time by `packet`, when given, for bands without extra
     /// layers: a pixel's own, or those of the next pixels of its row, see
-    /// [`add_row_in_packets`]); stops at the next such visit once `abort` is set. The `k`-th sample a band
-    /// takes is sample `s = set.index(k)` of its pixels (every sample in order for
-    /// [`SampleSet::ALL`]). Returns the summed work counters.
+    /// [`add_row_in_packets`]); stops at the next such visit once `abort` is set. The
+    /// `k`-th sample a band takes is sample `s = set.index(k)` of its pixels (every
+    /// sample in order for [`SampleSet::ALL`]). Returns the summed work counters.
     pub(crate) fn add_samples(
         &mut self,
         target: u32,
