@@ -18,6 +18,10 @@
 #                NYX_DIR), 1024², 4 spp, lit; peak memory against the data
 #   brain-t1/t2  brain-unlit on 1 and on 2 threads
 #   nyx-4ch/1ch  the NYX-size volume at 512², 4 spp, lit: 4 channels against channel 0
+#   nyx-4eq      the same view of 4 channels that are channel 0 with a quarter of its
+#                opacity scale each: the same medium as nyx-1ch, tracked as 4 densities,
+#                so that nyx-4eq / nyx-1ch is the cost of the channels themselves (the
+#                real 4 channels hold 6.35x channel 0's majorant, nyx-4ch does that work)
 #   brain-1dda-1spp / brain-rm-1spp   1dda at 1 spp against rm-density at the Nyquist step
 #
 # Each repetition runs every workload once with each binary, alternating which goes
@@ -56,6 +60,22 @@ if [[ ${SKIP_NYX:-0} != 1 && ! -f $NYX/volume.json ]]; then
   $PY scripts/make_nyx_volume.py "$NYX" >/dev/null
 fi
 
+# nyx-4eq: channel 0 four times, each with a quarter of its opacity scale.
+if [[ ${SKIP_NYX:-0} != 1 ]]; then
+  mkdir -p "$W/nyx4eq"
+  ln -sf "$(realpath "$NYX/density_512x512x512_float32.raw")" "$W/nyx4eq/"
+  $PY - "$NYX/density.json" "$W/nyx4eq" <<'PY'
+import json, sys
+tf = json.load(open(sys.argv[1]))
+tf["opacity_scale"] = tf.get("opacity_scale", 1.0) / 4
+channels = []
+for i in range(4):
+    json.dump(dict(tf, name=f"density / 4, copy {i}"), open(f"{sys.argv[2]}/d{i}.json", "w"))
+    channels.append({"uri": "density_512x512x512_float32.raw", "transfer_function": f"d{i}.json"})
+json.dump({"spacing": [1, 1, 1], "channels": channels}, open(f"{sys.argv[2]}/volume.json", "w"))
+PY
+fi
+
 BRAIN_CAM=-260,300,230,99,117,95,0,0,1,30
 NYX_CAM=1200,800,1520,256,256,256,0,1,0,30
 declare -A ARGS
@@ -68,11 +88,12 @@ ARGS[nyx-lit]="$NYX --camera $NYX_CAM --width 1024 --height 1024 --spp 4 --light
 ARGS[brain-t1]="${ARGS[brain-unlit]} --threads 1"
 ARGS[brain-t2]="${ARGS[brain-unlit]} --threads 2"
 ARGS[nyx-4ch]="$NYX --camera $NYX_CAM --width 512 --height 512 --spp 4 --light -0.4,-1,-0.3,2"
+ARGS[nyx-4eq]="$W/nyx4eq --camera $NYX_CAM --width 512 --height 512 --spp 4 --light -0.4,-1,-0.3,2"
 ARGS[nyx-1ch]="--raw $NYX/density_512x512x512_float32.raw --tf $NYX/density.json \
   --camera $NYX_CAM --width 512 --height 512 --spp 4 --light -0.4,-1,-0.3,2"
 ARGS[brain-1dda-1spp]="examples/brain --camera $BRAIN_CAM --width 512 --height 512 --spp 1"
 ARGS[brain-rm-1spp]="${ARGS[brain-1dda-1spp]} --method rm-density"
-ORDER="mitsuba brain-unlit brain-lit nyx-lit brain-t1 brain-t2 nyx-4ch nyx-1ch brain-1dda-1spp brain-rm-1spp"
+ORDER="mitsuba brain-unlit brain-lit nyx-lit brain-t1 brain-t2 nyx-4ch nyx-4eq nyx-1ch brain-1dda-1spp brain-rm-1spp"
 
 ROWS=$W/rows.tsv
 : >"$ROWS"
@@ -166,6 +187,10 @@ for label in ("old", "new"):
     if ("nyx-4ch", label) in R and ("nyx-1ch", label) in R:
         out.append(f"4 channels / 1: render {best('nyx-4ch', label, 3) / best('nyx-1ch', label, 3):.2f}x, "
                    f"whole {best('nyx-4ch', label, 0) / best('nyx-1ch', label, 0):.2f}x (<= 2.5)")
+    if ("nyx-4eq", label) in R and ("nyx-1ch", label) in R:
+        out.append(f"channel 0 as 4 channels / 1 (same medium): render "
+                   f"{best('nyx-4eq', label, 3) / best('nyx-1ch', label, 3):.2f}x, "
+                   f"whole {best('nyx-4eq', label, 0) / best('nyx-1ch', label, 0):.2f}x")
     if ("brain-rm-1spp", label) in R and ("brain-1dda-1spp", label) in R:
         out.append(f"rm-density / 1dda at 1 spp: whole {best('brain-rm-1spp', label, 0) / best('brain-1dda-1spp', label, 0):.2f}x, "
                    f"render {best('brain-rm-1spp', label, 3) / best('brain-1dda-1spp', label, 3):.2f}x (>= 5)")
