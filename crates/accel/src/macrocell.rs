@@ -334,9 +334,89 @@ fn slab_ranges<T: Key>(
     slab_ranges_with(v, dims, size, cells, cz0, cz1)
 }
 
-/// [`slab_ranges`] for whichever instruction set the caller was compiled for.
+/// [`slab_ranges`] for whichever instruction set the caller was compiled for: cells of
+/// 4 voxels and more fold their rows ([`slab_ranges_folded`]), smaller ones sweep each
+/// row once ([`slab_ranges_swept`]).
 #[inline(always)]
 fn slab_ranges_with<T: Key>(
+    v: &[T],
+    dims: UVec3,
+    size: u32,
+    cells: UVec3,
+    cz0: u32,
+    cz1: u32,
+) -> Vec<[f32; 2]> {
+    if size >= 4 {
+        slab_ranges_folded(v, dims, size, cells, cz0, cz1)
+    } else {
+        slab_ranges_swept(v, dims, size, cells, cz0, cz1)
+    }
+}
+
+/// [`slab_ranges`] by folding: for each row of cells, every voxel row of its apron
+/// box (`(M + 2)²` rows, clipped at the grid's faces) is folded element by element
+/// into one row of min and max keys, and each cell's range is then reduced from its
+/// `M + 2` columns of that row. The fold is a vertical min and max, which vectorises
+/// without shuffles, where reducing each cell of each row (as
+/// [`slab_ranges_swept`] does) takes a horizontal reduction and scalar apron and
+/// merge steps per cell and row: on 4 × 512³ `f32` the sweep ran at a quarter of the
+/// memory's speed. The rows shared with the neighbouring row of cells are read again,
+/// from cache (those of a row of cells are `(M + 2)²` rows of the grid, 200 KB for
+/// 512 `f32` columns and `M` = 8); a slab's apron planes are read by its neighbours
+/// too, `(M + 2) / M` of the data in all.
+#[inline(always)]
+fn slab_ranges_folded<T: Key>(
+    v: &[T],
+    dims: UVec3,
+    size: u32,
+    cells: UVec3,
+    cz0: u32,
+    cz1: u32,
+) -> Vec<[f32; 2]> {
+    let (nx, ny, nz) = (dims.x as usize, dims.y as usize, dims.z as usize);
+    let (cxn, cyn) = (cells.x as usize, cells.y as usize);
+    let m = size as usize;
+    // The inclusive voxel span of cell `c` and its apron along an axis of `n` voxels.
+    let span = |c: usize, n: usize| ((c * m).saturating_sub(1), ((c + 1) * m).min(n - 1));
+    let mut out = Vec::with_capacity(cxn * cyn * (cz1 - cz0) as usize);
+    let mut lo = vec![T::NONE_LO; nx];
+    let mut hi = vec![T::NONE_HI; nx];
+    // The neutral keys of non-finite voxels, hidden from the optimiser: knowing that
+    // `min(l, NONE_LO)` is `l`, it turns the fold into masked stores of the finite
+    // lanes, each of which the next row's load must wait for (2.5× slower).
+    let (none_lo, none_hi) = std::hint::black_box((T::NONE_LO, T::NONE_HI));
+    for cz in cz0 as usize..cz1 as usize {
+        let (z0, z1) = span(cz, nz);
+        for cy in 0..cyn {
+            let (y0, y1) = span(cy, ny);
+            lo.fill(T::NONE_LO);
+            hi.fill(T::NONE_HI);
+            for z in z0..=z1 {
+                for y in y0..=y1 {
+                    let row = &v[(z * ny + y) * nx..][..nx];
+                    for ((l, h), &x) in lo.iter_mut().zip(hi.iter_mut()).zip(row) {
+                        let (kl, kh) = x.keys_or(none_lo, none_hi);
+                        *l = (*l).min(kl);
+                        *h = (*h).max(kh);
+                    }
+                }
+            }
+            for cx in 0..cxn {
+                let (x0, x1) = span(cx, nx);
+                let l = lo[x0..=x1].iter().fold(T::NONE_LO, |a, &b| a.min(b));
+                let h = hi[x0..=x1].iter().fold(T::NONE_HI, |a, &b| a.max(b));
+                let r = T::range(l, h);
+                out.push([r.lo, r.hi]);
+            }
+        }
+    }
+    out
+}
+
+/// [`slab_ranges`] by sweeping each voxel row once (for small cells, whose apron
+/// boxes hold several times their own voxels).
+#[inline(always)]
+fn slab_ranges_swept<T: Key>(
     v: &[T],
     dims: UVec3,
     size: u32,
@@ -426,6 +506,9 @@ trait Key: Voxel {
     const NONE_HI: Self::K;
     fn lo_key(self) -> Self::K;
     fn hi_key(self) -> Self::K;
+    /// The value's keys for `lo` and `hi`, or `(none_lo, none_hi)` for a non-finite
+    /// value (callers pass [`Key::NONE_LO`] and [`Key::NONE_HI`]).
+    fn keys_or(self, none_lo: Self::K, none_hi: Self::K) -> (Self::K, Self::K);
     fn range(lo: Self::K, hi: Self::K) -> Range;
 }
 
@@ -439,6 +522,8 @@ macro_rules! int_key {
             fn lo_key(self) -> $t { self }
             #[inline(always)]
             fn hi_key(self) -> $t { self }
+            #[inline(always)]
+            fn keys_or(self, _: $t, _: $t) -> ($t, $t) { (self, self) }
             #[inline(always)]
             fn range(lo: $t, hi: $t) -> Range {
                 // Only called on non-empty blocks: every integer is a value.
@@ -478,6 +563,12 @@ macro_rules! float_key {
             fn hi_key(self) -> i32 {
                 let x = self.to_f32();
                 if x.is_finite() { f32_key(x) } else { i32::MIN }
+            }
+            #[inline(always)]
+            fn keys_or(self, none_lo: i32, none_hi: i32) -> (i32, i32) {
+                let x = self.to_f32();
+                let k = f32_key(x);
+                if x.is_finite() { (k, k) } else { (none_lo, none_hi) }
             }
             #[inline(always)]
             fn range(lo: i32, hi: i32) -> Range {
