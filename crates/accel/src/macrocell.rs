@@ -44,8 +44,8 @@ pub struct MacrocellGrid {
 
 impl MacrocellGrid {
     /// Builds the ranges of `volume` for macrocells of `size³` voxels (`size` 0 counts
-    /// as 1), in parallel over slabs of cells, reading each voxel about once (rows
-    /// swept once, the apron merged per row and per plane). Fails, before
+    /// as 1), in parallel over slabs of cells, in one pass over the voxels (cells of 4
+    /// voxels and more read their slabs' apron planes twice). Fails, before
     /// allocating, when the grid would have more cells than a `u32` can index or more
     /// bytes than the machine has.
     pub fn build(volume: &Volume, size: u32) -> Result<Self, GridError> {
@@ -301,12 +301,7 @@ impl Range {
 }
 
 /// The ranges of the cells of slabs `cz ∈ [cz0, cz1)` (all `cx`, `cy`), one channel,
-/// cell-major. Every voxel plane of the slabs and their apron planes is swept once,
-/// row by row: a row's per-cell ranges (each cell's `size` voxels, then the apron
-/// voxel on either side) are merged into the one or two cell rows whose `y` apron
-/// holds the row, and each plane's cell ranges into the one or two slabs whose `z`
-/// apron holds the plane. Only the apron planes at the ends of `[cz0, cz1)` are read
-/// by a neighbouring call too.
+/// cell-major, each cell's apron included.
 fn slab_ranges<T: Key>(
     v: &[T],
     dims: UVec3,
@@ -414,7 +409,12 @@ fn slab_ranges_folded<T: Key>(
 }
 
 /// [`slab_ranges`] by sweeping each voxel row once (for small cells, whose apron
-/// boxes hold several times their own voxels).
+/// boxes hold several times their own voxels). Every voxel plane of the slabs and
+/// their apron planes is swept row by row: a row's per-cell ranges (each cell's
+/// `size` voxels, then the apron voxel on either side) are merged into the one or two
+/// cell rows whose `y` apron holds the row, and each plane's cell ranges into the one
+/// or two slabs whose `z` apron holds the plane. Only the apron planes at the ends of
+/// `[cz0, cz1)` are read by a neighbouring call too.
 #[inline(always)]
 fn slab_ranges_swept<T: Key>(
     v: &[T],
