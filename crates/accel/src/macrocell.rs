@@ -80,7 +80,14 @@ impl MacrocellGrid {
                 .into_par_iter()
                 .map(|t| {
                     let (a, b) = (t * per_task, ((t + 1) * per_task).min(cell_dims.z));
-                    mdwt_core::with_voxel_slice!(ch.data(), v => slab_ranges(v, d, size, cell_dims, a, b))
+                    let job = Slabs {
+                        dims: d,
+                        size,
+                        cells: cell_dims,
+                        cz0: a,
+                        cz1: b,
+                    };
+                    mdwt_core::with_voxel_slice!(ch.data(), v => slab_ranges(v, job))
                 })
                 .collect();
             for (t, part) in parts.iter().enumerate() {
@@ -300,51 +307,41 @@ impl Range {
     }
 }
 
-/// The ranges of the cells of slabs `cz ∈ [cz0, cz1)` (all `cx`, `cy`), one channel,
-/// cell-major, each cell's apron included.
-fn slab_ranges<T: Key>(
-    v: &[T],
+/// One task of the build: the slabs of cells `cz ∈ [cz0, cz1)` of a grid of `cells`
+/// macrocells of `size` voxels over `dims` voxels.
+#[derive(Clone, Copy, Debug)]
+struct Slabs {
     dims: UVec3,
     size: u32,
     cells: UVec3,
     cz0: u32,
     cz1: u32,
-) -> Vec<[f32; 2]> {
+}
+
+/// The ranges of the cells of `job`'s slabs (all `cx`, `cy`), one channel,
+/// cell-major, each cell's apron included.
+fn slab_ranges<T: Key>(v: &[T], job: Slabs) -> Vec<[f32; 2]> {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         #[target_feature(enable = "avx2")]
-        fn slab_ranges_avx2<T: Key>(
-            v: &[T],
-            dims: UVec3,
-            size: u32,
-            cells: UVec3,
-            cz0: u32,
-            cz1: u32,
-        ) -> Vec<[f32; 2]> {
-            slab_ranges_with(v, dims, size, cells, cz0, cz1)
+        fn slab_ranges_avx2<T: Key>(v: &[T], job: Slabs) -> Vec<[f32; 2]> {
+            slab_ranges_with(v, job)
         }
         // SAFETY: the CPU has AVX2 (checked just above).
-        return unsafe { slab_ranges_avx2(v, dims, size, cells, cz0, cz1) };
+        return unsafe { slab_ranges_avx2(v, job) };
     }
-    slab_ranges_with(v, dims, size, cells, cz0, cz1)
+    slab_ranges_with(v, job)
 }
 
 /// [`slab_ranges`] for whichever instruction set the caller was compiled for: cells of
 /// 4 voxels and more fold their rows ([`slab_ranges_folded`]), smaller ones sweep each
 /// row once ([`slab_ranges_swept`]).
 #[inline(always)]
-fn slab_ranges_with<T: Key>(
-    v: &[T],
-    dims: UVec3,
-    size: u32,
-    cells: UVec3,
-    cz0: u32,
-    cz1: u32,
-) -> Vec<[f32; 2]> {
-    if size >= 4 {
-        slab_ranges_folded(v, dims, size, cells, cz0, cz1)
+fn slab_ranges_with<T: Key>(v: &[T], job: Slabs) -> Vec<[f32; 2]> {
+    if job.size >= 4 {
+        slab_ranges_folded(v, job)
     } else {
-        slab_ranges_swept(v, dims, size, cells, cz0, cz1)
+        slab_ranges_swept(v, job)
     }
 }
 
@@ -360,27 +357,21 @@ fn slab_ranges_with<T: Key>(
 /// 512 `f32` columns and `M` = 8); a slab's apron planes are read by its neighbours
 /// too, `(M + 2) / M` of the data in all.
 #[inline(always)]
-fn slab_ranges_folded<T: Key>(
-    v: &[T],
-    dims: UVec3,
-    size: u32,
-    cells: UVec3,
-    cz0: u32,
-    cz1: u32,
-) -> Vec<[f32; 2]> {
-    let (nx, ny, nz) = (dims.x as usize, dims.y as usize, dims.z as usize);
-    let (cxn, cyn) = (cells.x as usize, cells.y as usize);
-    let m = size as usize;
+fn slab_ranges_folded<T: Key>(v: &[T], job: Slabs) -> Vec<[f32; 2]> {
+    let [nx, ny, nz] = job.dims.to_array().map(|n| n as usize);
+    let (cxn, cyn) = (job.cells.x as usize, job.cells.y as usize);
+    let (cz0, cz1) = (job.cz0 as usize, job.cz1 as usize);
+    let m = job.size as usize;
     // The inclusive voxel span of cell `c` and its apron along an axis of `n` voxels.
     let span = |c: usize, n: usize| ((c * m).saturating_sub(1), ((c + 1) * m).min(n - 1));
-    let mut out = Vec::with_capacity(cxn * cyn * (cz1 - cz0) as usize);
+    let mut out = Vec::with_capacity(cxn * cyn * (cz1 - cz0));
     let mut lo = vec![T::NONE_LO; nx];
     let mut hi = vec![T::NONE_HI; nx];
     // The neutral keys of non-finite voxels, hidden from the optimiser: knowing that
     // `min(l, NONE_LO)` is `l`, it turns the fold into masked stores of the finite
     // lanes, each of which the next row's load must wait for (2.5× slower).
     let (none_lo, none_hi) = std::hint::black_box((T::NONE_LO, T::NONE_HI));
-    for cz in cz0 as usize..cz1 as usize {
+    for cz in cz0..cz1 {
         let (z0, z1) = span(cz, nz);
         for cy in 0..cyn {
             let (y0, y1) = span(cy, ny);
@@ -416,14 +407,14 @@ fn slab_ranges_folded<T: Key>(
 /// or two slabs whose `z` apron holds the plane. Only the apron planes at the ends of
 /// `[cz0, cz1)` are read by a neighbouring call too.
 #[inline(always)]
-fn slab_ranges_swept<T: Key>(
-    v: &[T],
-    dims: UVec3,
-    size: u32,
-    cells: UVec3,
-    cz0: u32,
-    cz1: u32,
-) -> Vec<[f32; 2]> {
+fn slab_ranges_swept<T: Key>(v: &[T], job: Slabs) -> Vec<[f32; 2]> {
+    let Slabs {
+        dims,
+        size,
+        cells,
+        cz0,
+        cz1,
+    } = job;
     let (nx, ny) = (dims.x as usize, dims.y as usize);
     let (cxn, cyn) = (cells.x as usize, cells.y as usize);
     let per_slab = cxn * cyn;
