@@ -484,23 +484,7 @@ mod tests {
     #[test]
     fn the_skip_holds_for_many_channels() {
         let d = UVec3::new(5, 4, 40);
-        let n = (d.x * d.y * d.z) as usize;
-        let mut rng = Rng::new(9, 2);
-        let chans = (0..40u32)
-            .map(|k| {
-                let v: Vec<f32> = (0..n as u32)
-                    .map(|i| {
-                        if i / (d.x * d.y) == k {
-                            rng.next_f32()
-                        } else {
-                            0.0
-                        }
-                    })
-                    .collect();
-                Arc::new(Channel::new("c", d, VoxelData::from(v)).unwrap())
-            })
-            .collect();
-        let volume = Arc::new(Volume::new(d, glam::Vec3::ONE, chans).unwrap());
+        let volume = zoned_volume(d, 40, Rng::new(9, 2), |i| i / (d.x * d.y));
         let tf = TransferFunction::new(vec![[0.0, 1.0, 0.5, 0.2]], vec![[0.0, 0.0], [1.0, 1.0]])
             .with_domain(0.0, 1.0);
         let fine = VolumeMedium::new(volume, Affine3A::IDENTITY, &vec![tf; 40], 1.0, 4).unwrap();
@@ -515,6 +499,26 @@ mod tests {
             }
         });
         assert!(hits > 100, "{hits} walks evaluated a channel");
+    }
+
+    /// A `dims`-voxel volume of `count` channels, channel `k` random (from `rng`) at
+    /// the voxels of linear index `i` with `zone(i) == k` and 0 everywhere else.
+    fn zoned_volume(
+        dims: UVec3,
+        count: u32,
+        mut rng: Rng,
+        zone: impl Fn(u32) -> u32,
+    ) -> Arc<Volume> {
+        let n = dims.x * dims.y * dims.z;
+        let chans = (0..count)
+            .map(|k| {
+                let v: Vec<f32> = (0..n)
+                    .map(|i| if zone(i) == k { rng.next_f32() } else { 0.0 })
+                    .collect();
+                Arc::new(Channel::new("c", dims, VoxelData::from(v)).unwrap())
+            })
+            .collect();
+        Arc::new(Volume::new(dims, glam::Vec3::ONE, chans).unwrap())
     }
 
     /// `tracker` along walks `a` and `b` of ray `i` from the same random numbers:
@@ -575,23 +579,7 @@ mod tests {
         use crate::transmittance;
         // Three channels, each dense in its own third of x and 0 elsewhere.
         let d = UVec3::new(24, 13, 11);
-        let n = (d.x * d.y * d.z) as usize;
-        let mut rng = Rng::new(8, 1);
-        let chans = (0..3u32)
-            .map(|k| {
-                let v: Vec<f32> = (0..n as u32)
-                    .map(|i| {
-                        if (i % d.x) / 8 == k {
-                            rng.next_f32()
-                        } else {
-                            0.0
-                        }
-                    })
-                    .collect();
-                Arc::new(Channel::new("c", d, VoxelData::from(v)).unwrap())
-            })
-            .collect();
-        let volume = Arc::new(Volume::new(d, glam::Vec3::ONE, chans).unwrap());
+        let volume = zoned_volume(d, 3, Rng::new(8, 1), |i| (i % d.x) / 8);
         let tf = TransferFunction::new(vec![[0.0, 1.0, 0.5, 0.2]], vec![[0.0, 0.0], [1.0, 0.5]])
             .with_domain(0.0, 1.0);
         let fine = VolumeMedium::new(
