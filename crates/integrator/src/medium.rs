@@ -964,6 +964,13 @@ impl<'a> MediumRay<'a> {
         }
     }
 
+    /// Whether [`MediumRay::prefetch`] does anything for this medium (its voxels do
+    /// not fit in the caches), so that a tracker computes where to prefetch only then.
+    #[inline(always)]
+    pub fn prefetches(&self) -> bool {
+        self.medium.prefetch
+    }
+
     /// Whether the blended extinction of every channel at `t` exceeds `threshold`, as
     /// [`MediumRay::sigma_exceeds`] (counted as `N` density samples when evaluated).
     /// Trackers use [`MediumRay::blended_sigma_exceeds_in`], which knows the

@@ -168,6 +168,9 @@ fn nearest_in_segment(
 ) -> Option<(usize, f32)> {
     let mut t_near = t1;
     let mut hit = None;
+    if tau.len() > 1 {
+        prefetch_first(ray, t0, t1, tau, &maj);
+    }
     for (k, tau) in tau.iter_mut().enumerate() {
         let m = maj(k);
         let found = track_segment(tau, t0, t_near, m, rng, |t, next, rng| {
@@ -180,6 +183,23 @@ fn nearest_in_segment(
         }
     }
     hit.map(|k| (k, t_near))
+}
+
+/// Asks memory for the first tentative collision in `[t0, t1)` of every channel whose
+/// clock in `tau` runs out there (on a medium that prefetches), before any is tested:
+/// on a large volume the channels' fetches then overlap instead of each waiting on the
+/// one before it. (Doing the same across a packet's lanes that collide at one step
+/// was measured 9 % slower, on one channel as on four.)
+#[inline(always)]
+fn prefetch_first(ray: &MediumRay<'_>, t0: f32, t1: f32, tau: &[f32], maj: impl Fn(usize) -> f32) {
+    if ray.prefetches() {
+        for (k, &tau) in tau.iter().enumerate() {
+            let m = maj(k);
+            if m > 0.0 && tau < (t1 - t0) * m {
+                ray.prefetch(k, t0 + tau / m);
+            }
+        }
+    }
 }
 
 /// [`one_dda`] for a medium of `N` channels known at compile time: the same random
