@@ -22,6 +22,9 @@
 #                opacity scale each: the same medium as nyx-1ch, tracked as 4 densities,
 #                so that nyx-4eq / nyx-1ch is the cost of the channels themselves (the
 #                real 4 channels hold 6.35x channel 0's majorant, nyx-4ch does that work)
+#   nyx-sum      the same view of one channel holding the 4 channels' summed extinction
+#                (scripts/make_summed_channel.py): the real medium as one density, so
+#                that nyx-4ch / nyx-sum is the cost of tracking it as 4 densities
 #   brain-1dda-1spp / brain-rm-1spp   1dda at 1 spp against rm-density at the Nyquist step
 #
 # Each repetition runs every workload once with each binary, alternating which goes
@@ -76,6 +79,11 @@ json.dump({"spacing": [1, 1, 1], "channels": channels}, open(f"{sys.argv[2]}/vol
 PY
 fi
 
+# nyx-sum: the four channels' extinction summed into one channel.
+if [[ ${SKIP_NYX:-0} != 1 && ! $W/nyxsum/volume.json -nt $NYX/volume.json ]]; then
+  $PY scripts/make_summed_channel.py "$NYX" "$W/nyxsum"
+fi
+
 BRAIN_CAM=-260,300,230,99,117,95,0,0,1,30
 NYX_CAM=1200,800,1520,256,256,256,0,1,0,30
 declare -A ARGS
@@ -89,11 +97,12 @@ ARGS[brain-t1]="${ARGS[brain-unlit]} --threads 1"
 ARGS[brain-t2]="${ARGS[brain-unlit]} --threads 2"
 ARGS[nyx-4ch]="$NYX --camera $NYX_CAM --width 512 --height 512 --spp 4 --light -0.4,-1,-0.3,2"
 ARGS[nyx-4eq]="$W/nyx4eq --camera $NYX_CAM --width 512 --height 512 --spp 4 --light -0.4,-1,-0.3,2"
+ARGS[nyx-sum]="$W/nyxsum --camera $NYX_CAM --width 512 --height 512 --spp 4 --light -0.4,-1,-0.3,2"
 ARGS[nyx-1ch]="--raw $NYX/density_512x512x512_float32.raw --tf $NYX/density.json \
   --camera $NYX_CAM --width 512 --height 512 --spp 4 --light -0.4,-1,-0.3,2"
 ARGS[brain-1dda-1spp]="examples/brain --camera $BRAIN_CAM --width 512 --height 512 --spp 1"
 ARGS[brain-rm-1spp]="${ARGS[brain-1dda-1spp]} --method rm-density"
-ORDER="mitsuba brain-unlit brain-lit nyx-lit brain-t1 brain-t2 nyx-4ch nyx-4eq nyx-1ch brain-1dda-1spp brain-rm-1spp"
+ORDER="mitsuba brain-unlit brain-lit nyx-lit brain-t1 brain-t2 nyx-4ch nyx-4eq nyx-sum nyx-1ch brain-1dda-1spp brain-rm-1spp"
 
 ROWS=$W/rows.tsv
 : >"$ROWS"
@@ -191,6 +200,10 @@ for label in ("old", "new"):
         out.append(f"channel 0 as 4 channels / 1 (same medium): render "
                    f"{best('nyx-4eq', label, 3) / best('nyx-1ch', label, 3):.2f}x, "
                    f"whole {best('nyx-4eq', label, 0) / best('nyx-1ch', label, 0):.2f}x")
+    if ("nyx-4ch", label) in R and ("nyx-sum", label) in R:
+        out.append(f"4 channels / their sum as 1 (same medium): render "
+                   f"{best('nyx-4ch', label, 3) / best('nyx-sum', label, 3):.2f}x, "
+                   f"whole {best('nyx-4ch', label, 0) / best('nyx-sum', label, 0):.2f}x")
     if ("brain-rm-1spp", label) in R and ("brain-1dda-1spp", label) in R:
         out.append(f"rm-density / 1dda at 1 spp: whole {best('brain-rm-1spp', label, 0) / best('brain-1dda-1spp', label, 0):.2f}x, "
                    f"render {best('brain-rm-1spp', label, 3) / best('brain-1dda-1spp', label, 3):.2f}x (>= 5)")
