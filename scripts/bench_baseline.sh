@@ -25,6 +25,8 @@
 #   nyx-sum      the same view of one channel holding the 4 channels' summed extinction
 #                (scripts/make_summed_channel.py): the real medium as one density, so
 #                that nyx-4ch / nyx-sum is the cost of tracking it as 4 densities
+#   nyx-4ch-unlit/nyx-1ch-unlit  nyx-4ch and nyx-1ch without the light: camera rays
+#                only (on 3e0a87e their render times gave the issue's "now 1.6x")
 #   brain-1dda-1spp / brain-rm-1spp   1dda at 1 spp against rm-density at the Nyquist step
 #
 # Each repetition runs every workload once with each binary, alternating which goes
@@ -100,9 +102,12 @@ ARGS[nyx-4eq]="$W/nyx4eq --camera $NYX_CAM --width 512 --height 512 --spp 4 --li
 ARGS[nyx-sum]="$W/nyxsum --camera $NYX_CAM --width 512 --height 512 --spp 4 --light -0.4,-1,-0.3,2"
 ARGS[nyx-1ch]="--raw $NYX/density_512x512x512_float32.raw --tf $NYX/density.json \
   --camera $NYX_CAM --width 512 --height 512 --spp 4 --light -0.4,-1,-0.3,2"
+ARGS[nyx-4ch-unlit]="$NYX --camera $NYX_CAM --width 512 --height 512 --spp 4"
+ARGS[nyx-1ch-unlit]="--raw $NYX/density_512x512x512_float32.raw --tf $NYX/density.json \
+  --camera $NYX_CAM --width 512 --height 512 --spp 4"
 ARGS[brain-1dda-1spp]="examples/brain --camera $BRAIN_CAM --width 512 --height 512 --spp 1"
 ARGS[brain-rm-1spp]="${ARGS[brain-1dda-1spp]} --method rm-density"
-ORDER="mitsuba brain-unlit brain-lit nyx-lit brain-t1 brain-t2 nyx-4ch nyx-4eq nyx-sum nyx-1ch brain-1dda-1spp brain-rm-1spp"
+ORDER="mitsuba brain-unlit brain-lit nyx-lit brain-t1 brain-t2 nyx-4ch nyx-4eq nyx-sum nyx-1ch nyx-4ch-unlit nyx-1ch-unlit brain-1dda-1spp brain-rm-1spp"
 
 ROWS=$W/rows.tsv
 : >"$ROWS"
@@ -196,6 +201,10 @@ for label in ("old", "new"):
     if ("nyx-4ch", label) in R and ("nyx-1ch", label) in R:
         out.append(f"4 channels / 1: render {best('nyx-4ch', label, 3) / best('nyx-1ch', label, 3):.2f}x, "
                    f"whole {best('nyx-4ch', label, 0) / best('nyx-1ch', label, 0):.2f}x (<= 2.5)")
+    if ("nyx-4ch-unlit", label) in R and ("nyx-1ch-unlit", label) in R:
+        out.append(f"4 channels / 1, unlit: render "
+                   f"{best('nyx-4ch-unlit', label, 3) / best('nyx-1ch-unlit', label, 3):.2f}x, "
+                   f"whole {best('nyx-4ch-unlit', label, 0) / best('nyx-1ch-unlit', label, 0):.2f}x")
     if ("nyx-4eq", label) in R and ("nyx-1ch", label) in R:
         out.append(f"channel 0 as 4 channels / 1 (same medium): render "
                    f"{best('nyx-4eq', label, 3) / best('nyx-1ch', label, 3):.2f}x, "
