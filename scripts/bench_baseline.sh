@@ -60,13 +60,19 @@ want() { [[ -z $ONLY || ",$ONLY," == *",$1,"* ]]; }
 
 BLOBS=$W/blobs_128x128x128_float32.raw
 [[ -f $BLOBS ]] || $PY "$A/make_test_volume.py" "$BLOBS" --n 128 >/dev/null
-if [[ ${SKIP_NYX:-0} != 1 && ! -f $NYX/volume.json ]]; then
+# The NYX-size workloads, and whether this run wants any of them.
+NYX_RUNS=0
+for w in nyx-lit nyx-4ch nyx-4eq nyx-sum nyx-1ch nyx-4ch-unlit nyx-1ch-unlit; do
+  want "$w" && NYX_RUNS=1
+done
+[[ ${SKIP_NYX:-0} == 1 ]] && NYX_RUNS=0
+if [[ $NYX_RUNS == 1 && ! -f $NYX/volume.json ]]; then
   echo "generating the NYX-size volume in $NYX (2 GiB, a few minutes)" >&2
   $PY scripts/make_nyx_volume.py "$NYX" >/dev/null
 fi
 
 # nyx-4eq: channel 0 four times, each with a quarter of its opacity scale.
-if [[ ${SKIP_NYX:-0} != 1 ]]; then
+if [[ $NYX_RUNS == 1 ]]; then
   mkdir -p "$W/nyx4eq"
   ln -sf "$(realpath "$NYX/density_512x512x512_float32.raw")" "$W/nyx4eq/"
   $PY - "$NYX/density.json" "$W/nyx4eq" <<'PY'
@@ -82,7 +88,7 @@ PY
 fi
 
 # nyx-sum: the four channels' extinction summed into one channel.
-if [[ ${SKIP_NYX:-0} != 1 && ! $W/nyxsum/volume.json -nt $NYX/volume.json ]]; then
+if [[ $NYX_RUNS == 1 && ! $W/nyxsum/volume.json -nt $NYX/volume.json ]]; then
   $PY scripts/make_summed_channel.py "$NYX" "$W/nyxsum"
 fi
 
