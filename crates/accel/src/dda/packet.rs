@@ -384,8 +384,9 @@ macro_rules! packet_kernels {
                         free = _mm256_and_ps(free, _mm256_cmp_ps::<_CMP_GE_OQ>(c, *d));
                     }
                 } else {
-                    // Fewer or more channels: lane by lane loads into registers, which
-                    // on Zen 3 cost a third less than a gather per channel.
+                    // Fewer or more channels: lane by lane loads into registers (on
+                    // Zen 3, a third fewer profile samples in this walk than with a
+                    // gather per channel, on one channel and on three).
                     let base: [usize; LANES] =
                         std::array::from_fn(|i| segments.cell[i].min(last) as usize * N);
                     for (k, d) in depth.iter_mut().enumerate() {
