@@ -24,11 +24,27 @@ import sys
 import numpy as np
 
 
-def alpha(tf, f):
-    d0, d1 = tf.get("domain", [0.0, 1.0])
-    x = np.clip((f - d0) / (d1 - d0), 0.0, 1.0)
+def finite_range(data):
+    """The finite min and max of a channel, slab by slab (SPEC section 2's default domain)."""
+    lo, hi = np.inf, -np.inf
+    for z in range(data.shape[0]):
+        v = data[z][np.isfinite(data[z])]
+        if v.size:
+            lo, hi = min(lo, float(v.min())), max(hi, float(v.max()))
+    return (lo, hi) if lo <= hi else (0.0, 1.0)
+
+
+def alpha(tf, domain, f):
+    """opacity_scale * alpha(f) as SPEC section 2 defines it; 0 where f is not finite."""
+    d0, d1 = domain
+    if d1 > d0:
+        x = np.clip((f - d0) / (d1 - d0), 0.0, 1.0)
+    else:
+        # A constant channel's default domain: f <= d0 maps to 0, anything above to 1.
+        x = (f > d0).astype(np.float64)
     pts = np.asarray(tf["opacity"], dtype=np.float64)
-    return tf.get("opacity_scale", 1.0) * np.interp(x, pts[:, 0], pts[:, 1])
+    a = tf.get("opacity_scale", 1.0) * np.interp(np.nan_to_num(x), pts[:, 0], pts[:, 1])
+    return np.where(np.isfinite(f), a, 0.0)
 
 
 def main():
@@ -44,20 +60,22 @@ def main():
         dims = tuple(int(v) for v in m.groups())
         tf = json.load(open(os.path.join(src, c["transfer_function"])))
         data = np.memmap(os.path.join(src, c["uri"]), dtype="<f4", mode="r")
-        channels.append((dims, tf, data.reshape(dims[::-1])))
+        data = data.reshape(dims[::-1])
+        domain = tf["domain"] if "domain" in tf else finite_range(data)
+        channels.append((dims, tf, domain, data))
     dims = channels[0][0]
-    if any(d != dims for d, _, _ in channels):
+    if any(d != dims for d, _, _, _ in channels):
         sys.exit("error: the channels' dimensions differ")
-    total_scale = sum(tf.get("opacity_scale", 1.0) for _, tf, _ in channels)
+    total_scale = sum(tf.get("opacity_scale", 1.0) for _, tf, _, _ in channels)
     os.makedirs(out, exist_ok=True)
     name = f"sum_{dims[0]}x{dims[1]}x{dims[2]}_float32.raw"
     with open(os.path.join(out, name), "wb") as f:
         for z in range(dims[2]):
-            s = sum(alpha(tf, data[z].astype(np.float64)) for _, tf, data in channels)
+            s = sum(alpha(tf, dom, data[z].astype(np.float64)) for _, tf, dom, data in channels)
             f.write(s.astype("<f4").tobytes())
     tf = {
         "name": "summed extinction",
-        "domain": [0.0, total_scale],
+        "domain": [0.0, total_scale or 1.0],
         "opacity_scale": total_scale,
         "color": channels[0][1]["color"],
         "opacity": [[0.0, 0.0], [1.0, 1.0]],
