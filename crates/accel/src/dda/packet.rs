@@ -356,11 +356,12 @@ macro_rules! packet_kernels {
                 let len = _mm256_sub_ps(ld(&segments.t1), ld(&segments.t0));
                 let on = lane_mask(active);
                 let mut free = on;
-                let mut depth = [_mm256_setzero_ps(); N];
-                if N == 4 {
+                // The lanes' majorants, one register per channel.
+                let maj: [__m256; N] = if N == 4 {
                     // Four channels: each lane's majorants are one 16-byte row, so four
                     // row loads per half and a 4 × 4 transpose replace four gathers
-                    // (on Zen 3 the gathers were 40 % of this walk).
+                    // (on Zen 3 the gathers were 40 % of this walk, and lane by lane
+                    // loads as below took 40 % more samples than this).
                     let row = |i: usize| {
                         let c = segments.cell[i].min(last) as usize * 4;
                         // SAFETY: `c + 3 < values.len()` by the clamp.
@@ -378,42 +379,37 @@ macro_rules! packet_kernels {
                         _mm256_shuffle_ps::<0b01_00_01_00>(t1, t3),
                         _mm256_shuffle_ps::<0b11_10_11_10>(t1, t3),
                     ];
-                    for (k, d) in depth.iter_mut().enumerate() {
-                        *d = _mm256_mul_ps(len, _mm256_mul_ps(m[k], scale));
-                        let c = ld(&clocks[k]);
-                        free = _mm256_and_ps(free, _mm256_cmp_ps::<_CMP_GE_OQ>(c, *d));
-                    }
+                    std::array::from_fn(|k| m[k])
                 } else {
                     // Fewer or more channels: lane by lane loads into registers (on
                     // Zen 3, a third fewer profile samples in this walk than with a
                     // gather per channel, on one channel and on three).
                     let base: [usize; LANES] =
                         std::array::from_fn(|i| segments.cell[i].min(last) as usize * N);
-                    for (k, d) in depth.iter_mut().enumerate() {
+                    let mut m = [_mm256_setzero_ps(); N];
+                    for (k, m) in m.iter_mut().enumerate() {
                         // SAFETY: `base[i] + k < values.len()` by the clamp.
                         let v = |i: usize| unsafe { *values.get_unchecked(base[i] + k) };
-                        let m = _mm256_set_ps(v(7), v(6), v(5), v(4), v(3), v(2), v(1), v(0));
-                        *d = _mm256_mul_ps(len, _mm256_mul_ps(m, scale));
-                        let c = ld(&clocks[k]);
-                        free = _mm256_and_ps(free, _mm256_cmp_ps::<_CMP_GE_OQ>(c, *d));
+                        *m = _mm256_set_ps(v(7), v(6), v(5), v(4), v(3), v(2), v(1), v(0));
                     }
+                    m
+                };
+                let mut depth = [_mm256_setzero_ps(); N];
+                for (k, d) in depth.iter_mut().enumerate() {
+                    *d = _mm256_mul_ps(len, _mm256_mul_ps(maj[k], scale));
+                    let c = ld(&clocks[k]);
+                    free = _mm256_and_ps(free, _mm256_cmp_ps::<_CMP_GE_OQ>(c, *d));
                 }
+                // The lanes that are free are charged; pending ones stop in this segment.
                 let pending = active & !(_mm256_movemask_ps(free) as Mask);
-                if pending == 0 {
-                    for (k, d) in depth.iter().enumerate() {
-                        let c = ld(&clocks[k]);
-                        let charged = _mm256_blendv_ps(c, _mm256_sub_ps(c, *d), free);
-                        // SAFETY: as above.
-                        unsafe { _mm256_storeu_ps(clocks[k].as_mut_ptr(), charged) };
-                    }
-                    continue;
-                }
-                // The lanes that are free are charged; the pending ones stop here.
                 for (k, d) in depth.iter().enumerate() {
                     let c = ld(&clocks[k]);
                     let charged = _mm256_blendv_ps(c, _mm256_sub_ps(c, *d), free);
                     // SAFETY: as above.
                     unsafe { _mm256_storeu_ps(clocks[k].as_mut_ptr(), charged) };
+                }
+                if pending == 0 {
+                    continue;
                 }
                 return Crossing {
                     segments,
