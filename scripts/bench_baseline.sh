@@ -58,12 +58,14 @@ cd "$ROOT"
 
 want() { [[ -z $ONLY || ",$ONLY," == *",$1,"* ]]; }
 
+ORDER="mitsuba brain-unlit brain-lit nyx-lit brain-t1 brain-t2 nyx-4ch nyx-4eq nyx-sum nyx-1ch nyx-4ch-unlit nyx-1ch-unlit brain-1dda-1spp brain-rm-1spp"
+
 BLOBS=$W/blobs_128x128x128_float32.raw
 [[ -f $BLOBS ]] || $PY "$A/make_test_volume.py" "$BLOBS" --n 128 >/dev/null
 # The NYX-size workloads, and whether this run wants any of them.
 NYX_RUNS=0
-for w in nyx-lit nyx-4ch nyx-4eq nyx-sum nyx-1ch nyx-4ch-unlit nyx-1ch-unlit; do
-  want "$w" && NYX_RUNS=1
+for w in $ORDER; do
+  [[ $w == nyx* ]] && want "$w" && NYX_RUNS=1
 done
 [[ ${SKIP_NYX:-0} == 1 ]] && NYX_RUNS=0
 if [[ $NYX_RUNS == 1 && ! -f $NYX/volume.json ]]; then
@@ -113,7 +115,6 @@ ARGS[nyx-1ch-unlit]="--raw $NYX/density_512x512x512_float32.raw --tf $NYX/densit
   --camera $NYX_CAM --width 512 --height 512 --spp 4"
 ARGS[brain-1dda-1spp]="examples/brain --camera $BRAIN_CAM --width 512 --height 512 --spp 1"
 ARGS[brain-rm-1spp]="${ARGS[brain-1dda-1spp]} --method rm-density"
-ORDER="mitsuba brain-unlit brain-lit nyx-lit brain-t1 brain-t2 nyx-4ch nyx-4eq nyx-sum nyx-1ch nyx-4ch-unlit nyx-1ch-unlit brain-1dda-1spp brain-rm-1spp"
 
 ROWS=$W/rows.tsv
 : >"$ROWS"
